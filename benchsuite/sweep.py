@@ -151,8 +151,12 @@ def parse_tables(text: str | list | None) -> list[str]:
 def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | None = None,
               n_per_period: list[int] | str | None = None, *, tables: list[str] | str | None = None,
               periods: float | None = None, solver_settings: dict | None = None, search: dict | None = None,
-              stability: dict | None = None, registry=None) -> dict:
+              stability: dict | None = None, search_start: float | None = None, registry=None) -> dict:
     """A sweep plan: everything that determines its results, as plain JSON-able data.
+
+    ``search_start`` is the V* where every flutter search starts; by default the case's reference
+    flutter speed for the solver (else the case's V*).  A start near the root saves a search about two
+    runs; it changes the units (their ``vstar_guess``), not the reference the errors are taken from.
 
     Bad input (unknown scheme or table, empty N list, N below a scheme's minimum, unknown solver
     setting) is a :class:`BenchsuiteError` raised before anything runs or is stored.
@@ -182,8 +186,12 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
         raise BenchsuiteError(f"--stability-fraction must lie in (0, 1), got {stab['fraction']}")
     if not (stab["periods"] > 0 and stab["tolerance"] > 0 and stab["damping_tolerance"] > 0 and stab["grid_ratio"] > 1):
         raise BenchsuiteError("stability periods and tolerances must be positive and the grid ratio above 1")
+    if search_start is not None and not (search_start > 0 and math.isfinite(search_start)):
+        raise BenchsuiteError(f"--search-start must be a positive V*, got {search_start}")
     q0, qd0 = case.initial_state()
+    extra = {} if search_start is None else {"search_start": float(search_start)}
     return {
+        **extra,
         "case": case_config(case, solver_name),
         "case_vstar": float(case.vstar),
         "solver": {"name": solver_name, "settings": settings},
@@ -619,7 +627,8 @@ class Planner:
         self.has_reference = vref is not None
         self.ref_vstar = float(vref) if vref is not None else None
         self.ref_source = source
-        self.vstar0 = self.ref_vstar if vref is not None else float(plan["case_vstar"])
+        self.vstar0 = float(plan["search_start"]) if plan.get("search_start") is not None else \
+            self.ref_vstar if vref is not None else float(plan["case_vstar"])
         self.omega_ref = float(flutter_frequency(case, flow))
         self.structure = structure_from_case(case)
         self.monolithic = (lambda v: flow.monolithic_matrix(case, self.structure, v))
@@ -1096,6 +1105,8 @@ def add_cli(subparsers) -> None:
                    help=f"steps per flutter period (default: the paper's {','.join(map(str, PAPER_N))})")
     p.add_argument("--tables", default=None, metavar="T,T", help=f"tables to compute (default: {','.join(TABLES)})")
     p.add_argument("--periods", type=float, default=None, help="flutter periods of each run of a search (default: the case's)")
+    p.add_argument("--search-start", type=float, default=None, metavar="V*",
+                   help="where every flutter search starts (default: the case's reference V*_f for the solver)")
     p.add_argument("--stability-periods", type=float, default=None, help=f"periods of a stability run (default {DEFAULT_STABILITY['periods']:g})")
     p.add_argument("--stability-fraction", type=float, default=None, help=f"sub-critical V*/V_f (default {DEFAULT_STABILITY['fraction']:g})")
     p.add_argument("--stability-tolerance", type=float, default=None,
@@ -1129,7 +1140,7 @@ def cmd_sweep(args) -> int:
     case, solver_cls, solver_settings = _setup(args)
     plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
                      tables=args.tables, periods=args.periods, solver_settings=solver_settings,
-                     stability=_stability_overrides(args))
+                     stability=_stability_overrides(args), search_start=args.search_start)
     results = Path(setting("results", args.results, "results"))
     reports = Path(setting("reports", args.reports, "reports"))
     kind = setting("executor", args.executor, "dask" if args.scheduler else "process")

@@ -61,6 +61,25 @@ def test_plan_rejects_bad_input():
         make_plan(case, "theodorsen", "hlm2", "40", solver_settings={"nope": 1})
 
 
+def test_search_start_moves_every_search_and_nothing_else(tmp_path):
+    """``--search-start``: every flutter search starts there (its units' ``vstar_guess``), the root is
+    the same to the search tolerance, and the errors are still taken from the case's reference."""
+    with pytest.raises(BenchsuiteError, match="search-start"):
+        small_plan(search_start=-1.0)
+    store = ResultsStore(tmp_path)
+    base = run_sweep(small_plan(schemes=["hlm2"], n_per_period=[40], tables="convergence"), store, SerialExecutor())
+    v0 = base.analysis.vstar0
+    moved = run_sweep(small_plan(schemes=["hlm2"], n_per_period=[40], tables="convergence", search_start=1.02 * v0),
+                      store, SerialExecutor())
+    (cfg0, rec0), = base.analysis.flutter.values()
+    (cfg1, rec1), = moved.analysis.flutter.values()
+    assert cfg0["vstar_guess"] == v0 and cfg1["vstar_guess"] == pytest.approx(1.02 * v0)
+    assert moved.analysis.vstar0 == pytest.approx(1.02 * v0)
+    assert rec1.result["runs"][0]["vstar"] == pytest.approx(1.02 * v0)
+    assert rec1.result["flutter_speed_index"] == pytest.approx(rec0.result["flutter_speed_index"], rel=1e-6)
+    assert moved.analysis.reference["vstar"] == base.analysis.reference["vstar"]
+
+
 def test_plan_holds_the_full_configuration():
     plan = small_plan()
     assert plan["solver"]["settings"] == {"time_order": 4, "apparent_mass": "structure"}

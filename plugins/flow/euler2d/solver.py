@@ -35,23 +35,23 @@ start third-order: BDF1's :math:`O(\\Delta t^2)` would not; Hairer & Wanner, *So
 sec. III.1 and V.1, BDF3 is A(86 deg)-stable), solved by dual time stepping
 (:mod:`~benchsuite_plugins.flow.euler2d.kernels`) accelerated by a four-level FAS multigrid V-cycle
 (:mod:`~benchsuite_plugins.flow.euler2d.multigrid`): cycles until the RMS density residual of the
-unsteady equations falls by ``pseudo_tol`` (default 0.1) from its value at the initial guess (the
+unsteady equations falls by ``pseudo_tol`` (default 0.01) from its value at the initial guess (the
 linear extrapolation :math:`2 U^n - U^{n-1}`; from the third step on), at most ``pseudo_max_iter``
-cycles.  The cycles go to ``counters.pseudo_iterations`` (one cycle = one five-stage iteration on
-each level).
+(default 150) cycles.  The cycles go to ``counters.pseudo_iterations`` (one cycle = one five-stage
+iteration on each level).
 
 The tolerance is a time-accuracy statement, checked by the slow test
 ``test_pseudo_tolerance_keeps_time_accuracy``: over a pitching-plunging cycle of the Isogai section
 at its N = 40 time step, halving it changes c_l and c_m by less than 0.1 % of their ranges.  An
 unconverged dual-time step is not a small random error: it lags the motion (20 single-grid
-iterations per step are 1 % off), so the residual must fall.  The default 0.1 is not fine enough
-for a study of the coupling's order: a relative drop leaves each step an error of about
-``pseudo_tol`` times the extrapolated guess's, :math:`O(\\Delta t^2)`, and those lags add up over a
-period to a first-order error in the flutter speed.  Measured on the Isogai flutter point (coarse
-mesh, HLM4; ``reports/pseudo-tol/``): with 0.1, V_f* = 0.829861 / 0.830185 / 0.830363 at
-N = 40 / 80 / 160 (observed order 0.9); with 0.01, 0.830858 / 0.830402 / 0.830404, converged to
-2e-6 between N = 80 and 160, at about twice the cycles a step (16.1 against 7.9 at N = 80).  Use
-``--set pseudo_tol=0.01`` for convergence tables.  With one post-smoothing sweep of the
+iterations per step are 1 % off), so the residual must fall.  A relative drop leaves each step an
+error of about ``pseudo_tol`` times the extrapolated guess's, :math:`O(\\Delta t^2)`, and those
+lags add up over a period to a first-order error in the flutter speed, so the tolerance must be
+fine enough for the coupling's own error to show.  The default was 0.1 until that was measured on
+the Isogai flutter point (coarse mesh, HLM4; ``reports/pseudo-tol/``): with 0.1, V_f* = 0.829861 /
+0.830185 / 0.830363 at N = 40 / 80 / 160 (observed order 0.9, a floor near 1e-4); with 0.01,
+0.830858 / 0.830402 / 0.830404, converged to 2e-6 between N = 80 and 160, at about twice the
+cycles a step (16.1 against 7.9 at N = 80).  With one post-smoothing sweep of the
 fine grid per cycle the multigrid makes it fall by the tolerance in some 10-25 cycles, on the
 coarse mesh from N = 40 down to N = 6 and on the medium mesh at N = 40 (Isogai, 1 deg pitch from
 rest; ``step_log`` keeps each step's cycles and residual drop).  Should a cycle still stall (its
@@ -131,8 +131,8 @@ class Euler2D(FlowSolver):
         "k4": Setting(1.0 / 32.0, "JST fourth-difference coefficient kappa4"),
         "time_order": Setting(2, "order in physical time: BDF1, BDF2, or BDF3 (3: started by a trapezoidal and a "
                               "BDF2 step, so that the start is third-order too)", (1, 2, 3)),
-        "pseudo_tol": Setting(1.0e-1, "pseudo-time convergence: drop of the unsteady residual per step"),
-        "pseudo_max_iter": Setting(60, "cap on pseudo-iterations per physical step"),
+        "pseudo_tol": Setting(1.0e-2, "pseudo-time convergence: drop of the unsteady residual per step"),
+        "pseudo_max_iter": Setting(150, "cap on pseudo-iterations per physical step"),
         "extrapolation": Setting(1, "order of the polynomial extrapolation in time that starts each step's "
                                     "pseudo-iterations (0: from U^n)", (0, 1, 2, 3)),
         "steady_drop": Setting(1.0e-6, "steady state: residual drop"),
