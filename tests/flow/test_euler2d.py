@@ -531,13 +531,16 @@ def test_bdf3_steps_converge_at_third_order():
 
 @pytest.mark.slow
 def test_pseudo_tolerance_keeps_time_accuracy():
-    """Halving the pseudo-time tolerance changes c_l and c_m over a pitching-plunging cycle of the
-    Isogai section (M 0.8, the case's dt at N = 40, 1 deg pitch, 0.02 b plunge leading by 90 deg)
-    by less than 0.1 % of their ranges: the default tolerance keeps the time accuracy.
+    """Halving the default pseudo-time tolerance (0.01) changes c_l and c_m over a pitching-plunging
+    cycle of the Isogai section (M 0.8, the case's dt at N = 40, 1 deg pitch, 0.02 b plunge leading
+    by 90 deg) by less than 0.1 % of their ranges: the default tolerance keeps the time accuracy.
 
-    Measured here (coarse mesh): 0.1 -> 24 cycles/step, 0.05 -> 30; against a reference converged
-    to a 1e-5 drop the default is within 0.04 %, a fixed 20 cycles within 0.02 %, and 20 cycles of
-    the single grid are 1 % off (the unconverged steps lag the motion).
+    Measured here (coarse mesh, at 05e15db): 0.01 -> 21.6 cycles/step, 0.005 -> 24.7 (these 50 steps
+    start from rest, so they cost more than a flutter run's).  Measured when 0.1 was the default (an
+    earlier solver): against a reference converged to a 1e-5 drop 0.1 was within 0.04 %, a fixed 20
+    cycles within 0.02 %, and 20 cycles of the single grid 1 % off (the unconverged steps lag the
+    motion).  0.1 is not fine enough for the flutter speed's convergence with N (see the solver's
+    notes), hence 0.01.
     """
     from benchsuite.simulate import resolve_case, time_step
 
@@ -545,7 +548,8 @@ def test_pseudo_tolerance_keeps_time_accuracy():
     st = typical_section(-2.0, 1.8, 3.48, 1.0, 60.0)
     N, steps = 40, 50
     out = {}
-    for tol in (1e-1, 5e-2):
+    default = Euler2D.settings_spec["pseudo_tol"].default
+    for tol in (default, 0.5 * default):
         s = Euler2D(pseudo_tol=tol)
         s.prepare(case, 0.8)
         dt = time_step(case, s, N)
@@ -560,7 +564,7 @@ def test_pseudo_tolerance_keeps_time_accuracy():
         c = [(s.advance(*q(n * dt)), s.coefficients())[1] for n in range(1, steps + 1)]
         out[tol] = (np.array([x["cl"] for x in c])[-N:], np.array([x["cm"] for x in c])[-N:])
         print(f"pseudo_tol {tol:g}: {s.counters.pseudo_iterations / s.counters.fluid_solves:.1f} cycles/step")
-    (cl1, cm1), (cl2, cm2) = out[1e-1], out[5e-2]
+    (cl1, cm1), (cl2, cm2) = out[default], out[0.5 * default]
     assert np.max(np.abs(cl1 - cl2)) < 1e-3 * np.ptp(cl2)
     assert np.max(np.abs(cm1 - cm2)) < 1e-3 * np.ptp(cm2)
 
