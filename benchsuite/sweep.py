@@ -842,18 +842,22 @@ class SweepOutcome:
 
 
 class _Progress:
-    """Rich progress on stderr: units done, reused, failed, and an ETA over the units computed."""
+    """Rich progress on stderr: units done, reused, failed, and an ETA over the units computed.
+
+    Where stderr is not a terminal (a log file, CI, ``nohup``), one plain line per finished unit
+    instead, so that a sweep of hours shows where it is."""
 
     def __init__(self, enabled: bool, title: str) -> None:
         self.enabled = enabled
         self.bar = None
+        self.lines = False
         if enabled:
             from rich.console import Console
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
             con = Console(stderr=True)
             if not con.is_terminal:
-                self.enabled = False
+                self.lines = True
                 return
             self.bar = Progress(TextColumn("{task.description}"), BarColumn(bar_width=24),
                                 TextColumn("{task.fields[done]}/{task.fields[known]} done · {task.fields[reused]} reused · "
@@ -866,6 +870,11 @@ class _Progress:
         if self.bar is not None:
             self.bar.update(self.task, completed=work_done, total=max(work_total, 1e-9), done=done, known=known,
                             reused=reused, failed=failed)
+
+    def unit(self, text: str) -> None:
+        """A finished unit's line (where there is no bar)."""
+        if self.lines:
+            print(f"{time.strftime('%H:%M:%S')} {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -962,12 +971,14 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             meta = {**provenance(), "executor": out.executor}
             known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
             out.computed += 1
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {_label(cfg)}: {_outcome_text(payload['result'])}")
         else:
             err = error or (payload.get("error") if isinstance(payload, dict) else repr(payload))
             detail = payload.get("traceback", "") if isinstance(payload, dict) else ""
             failures[key] = (cfg, err)
             known[key] = store.save(cfg, {"status": "failed", "error": err, "traceback": detail},
                                     None, {**provenance(), "executor": out.executor})
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {_label(cfg)}: failed: {err}")
 
     def broken_pool() -> None:
         """A worker died: every unit in flight is a suspect, to be rerun alone on a fresh pool."""
@@ -1182,6 +1193,22 @@ def _label(cfg: dict) -> str:
     if cfg["kind"] == "stability":
         s += f" V*={cfg['vstar']:.6g}"
     return s
+
+
+def _outcome_text(result: dict) -> str:
+    """``ok V*_f = 0.8304 (5 runs, 312 s)``: a finished unit's result in a few words."""
+    text = str(result.get("status", "?"))
+    vf = result.get("flutter_speed_index")
+    if vf is not None:
+        text += f" V*_f = {vf:.6g}"
+    elif result.get("growth_rate") is not None and math.isfinite(result["growth_rate"]):
+        text += f" growth {result['growth_rate']:.4g}"
+    runs = result.get("runs") or []
+    wall = sum(r.get("wall_time_s", 0.0) for r in runs) if runs else result.get("wall_time_s")
+    extra = [f"{len(runs)} runs"] if runs else []
+    if wall:
+        extra.append(f"{wall:.3g} s")
+    return text + (f" ({', '.join(extra)})" if extra else "")
 
 
 def _stderr():

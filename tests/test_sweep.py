@@ -368,6 +368,10 @@ def test_cli_sweep_then_reuse(tmp_path, capsys):
     assert main(_cli(tmp_path, "--executor", "serial")) == 0
     out = capsys.readouterr()
     assert "flutter speed index" in out.out and "0 of " in out.err
+    # stderr is no terminal here: one line per computed unit instead of the bar
+    lines = [x for x in out.err.splitlines() if " done: " in x]
+    assert len(lines) == int(out.err.split(" computed")[0].split()[-1])
+    assert any("flutter hlm2 N=40: ok V*_f = " in x and " runs, " in x for x in lines)
     assert (tmp_path / "reports" / CASE / "theodorsen" / "report.md").exists()
     assert main(_cli(tmp_path, "--executor", "serial", "--json")) == 0
     out = capsys.readouterr()
