@@ -112,7 +112,10 @@ The kernels:
   Loop 2 runs over columns ``i``: the ``j`` smoothing, the update, the primitive variables and
   (last stage) the pseudo-time step.  Nothing of a stage is stored per face.  The ``jb`` lines of a
   block are a runtime loop over a small local array, not unrolled: unrolling eight lines made the
-  stage kernel take 30 s to compile for no measurable gain.
+  stage kernel take 30 s to compile for no measurable gain.  Nor does LLVM vectorise the unrolled
+  lines: the residual on the coarse mesh, A/B in one process (40 alternated repeats of 5 calls, at
+  afe8d38), unrolled 0.87x, with the state fields in a structure-of-arrays layout (each
+  component's eight lines contiguous, what an 8-wide SIMD load needs) 0.71x, both 0.70x.
 * :meth:`EulerKernels.residual_fused` is the stand-alone residual: loop 1 the primitive variables
   over all cells (one flat range, not a 2-D loop), loop 2 the same block sweep without the update.
 * :meth:`EulerKernels.iteration_serial` runs all five stages of an iteration in one launch (serial

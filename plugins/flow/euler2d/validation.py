@@ -238,7 +238,7 @@ def responses_vs_vstar(case: str = "isogai-a", vstars=(0.75, 0.81, 0.87), scheme
 
 
 CT5_OUT = "reports/agard-ct5/euler2d"
-CT5_SETTINGS = dict(pseudo_tol=1e-2, pseudo_max_iter=150)  # the slow test's: tighter than the coupled runs'
+CT5_SETTINGS = dict(pseudo_tol=1e-2, pseudo_max_iter=150)  # the slow test's (the solver defaults since 05e15db, stated)
 
 
 def ct5_report(out: str | Path = CT5_OUT, steps_per_cycle: int = 48, cycles: int = 3, settings: dict | None = None,
