@@ -41,12 +41,12 @@ def test_run_defaults_come_from_the_case(capsys):
     """Every option but the solver defaults from the case (the solver here: the fast linear one)."""
     rc, d = run_json(capsys, "run", "--scheme", "hlm4", "--solver", "theodorsen")
     assert rc == ExitCode.OK
-    assert d["case"] == "isogai-a" and d["n_per_period"] == 40 and d["periods"] == 20 and d["vstar"] == 0.81
+    assert d["case"] == "isogai-a" and d["n_per_period"] == 40 and d["periods"] == 10 and d["vstar"] == 0.81
 
 
 @pytest.mark.slow
 def test_run_on_defaults_is_the_main_job(capsys):
-    """``benchsuite run --scheme hlm4`` needs nothing else: Isogai Case A on euler2d, N = 40, 20 periods."""
+    """``benchsuite run --scheme hlm4`` needs nothing else: Isogai Case A on euler2d, N = 40, 10 periods."""
     rc, d = run_json(capsys, "run", "--scheme", "hlm4")
     assert rc == ExitCode.OK
     assert d["case"] == "isogai-a" and d["solver"] == "euler2d" and d["n_per_period"] == 40
