@@ -51,10 +51,10 @@ fine enough for the coupling's own error to show.  The default was 0.1 until tha
 the Isogai flutter point (coarse mesh, HLM4; ``reports/pseudo-tol/``): with 0.1, V_f* = 0.829861 /
 0.830185 / 0.830363 at N = 40 / 80 / 160 (observed order 0.9, a floor near 1e-4); with 0.01,
 0.830858 / 0.830402 / 0.830404, converged to 2e-6 between N = 80 and 160, at about twice the
-cycles a step (16.1 against 7.9 at N = 80).  With one post-smoothing sweep of the
-fine grid per cycle the multigrid makes it fall by the tolerance in some 10-25 cycles, on the
-coarse mesh from N = 40 down to N = 6 and on the medium mesh at N = 40 (Isogai, 1 deg pitch from
-rest; ``step_log`` keeps each step's cycles and residual drop).  Should a cycle still stall (its
+cycles a step (16.1 against 7.9 at N = 80; the main job, N = 40, takes 18.5).  With one
+post-smoothing sweep of the fine grid per cycle the multigrid made it fall by the former 0.1 in
+some 10-25 cycles, on the coarse mesh from N = 40 down to N = 6 and on the medium mesh at N = 40
+(Isogai, 1 deg pitch from rest; ``step_log`` keeps each step's cycles and residual drop).  Should a cycle still stall (its
 residual above its start, or twice its minimum, after ``STALL_CYCLES`` cycles) or blow up, the step
 is redone from its initial guess without the coarsest level, for the rest of the run
 (``level_drops``); on the fine grid alone, a blow-up is a :class:`FlowDivergedError`.
