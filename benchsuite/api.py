@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from benchsuite.errors import BenchsuiteError, SettingsError
+
 if TYPE_CHECKING:  # pragma: no cover
     from benchsuite.structure import Structure
 
@@ -32,14 +34,6 @@ __all__ = [
     "Setting",
     "SettingsError",
 ]
-
-
-class BenchsuiteError(Exception):
-    """A user-facing error: bad input, unknown name, malformed case.  The CLI prints it on one line."""
-
-
-class SettingsError(BenchsuiteError):
-    """A setting that a plugin does not declare, or a value of the wrong type."""
 
 
 @dataclass(frozen=True)
@@ -161,25 +155,6 @@ class Case:
     def reference(self, solver: str) -> dict:
         """The case file's reference flutter point for one flow solver (``[reference.<solver>]``), or ``{}``."""
         return dict(self.references.get(solver, {}))
-
-    @property
-    def n_dof(self) -> int:
-        from benchsuite.structure import structure_from_case
-
-        return structure_from_case(self).n_dof
-
-    def initial_state(self) -> tuple[NDArray, NDArray]:
-        """``(q0, qdot0)`` of the case's default perturbation."""
-        from benchsuite.structure import structure_from_case
-
-        n = structure_from_case(self).n_dof
-        q0 = np.zeros(n)
-        qd0 = np.zeros(n)
-        q0[: len(self.perturbation.get("q0", []))] = self.perturbation.get("q0", [])
-        qd0[: len(self.perturbation.get("qdot0", []))] = self.perturbation.get("qdot0", [])
-        if not (np.any(q0) or np.any(qd0)):
-            qd0[-1] = 0.01
-        return q0, qd0
 
 
 @dataclass(frozen=True)

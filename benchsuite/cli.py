@@ -13,25 +13,14 @@ import logging
 import math
 import sys
 import time
-from enum import IntEnum
 from pathlib import Path
 from typing import Any, Callable
 
 from benchsuite import __version__
-from benchsuite.api import BenchsuiteError, Case, SettingsError
+from benchsuite.api import Case
+from benchsuite.errors import BenchsuiteError, ExitCode, SettingsError, UsageError
 from benchsuite.config import setting
-
-
-class ExitCode(IntEnum):
-    OK = 0
-    FAILED = 1          # the command ran but its job failed (a run that raised, a search that found nothing)
-    USAGE_ERROR = 2     # bad input: unknown names, bad values, malformed case files
-    INTERNAL_ERROR = 3
-    INTERRUPTED = 130
-
-
-class UsageError(BenchsuiteError):
-    pass
+from benchsuite.overrides import CASE_KEYS, apply_overrides, setup_from_args as _setup  # noqa: F401
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,63 +39,6 @@ def _registry():
     from benchsuite.plugins import default_registry
 
     return default_registry()
-
-
-CASE_KEYS = ("mach", "vstar", "periods", "flutter_frequency", "n_per_period")
-
-
-def apply_overrides(case: Case, solver_cls, items: list[str]) -> tuple[Case, dict]:
-    """Apply ``--set KEY=VALUE`` items: solver settings, case keys, or ``[structure]`` parameters.
-
-    ``solver.KEY`` / ``case.KEY`` / ``structure.KEY`` disambiguate; a bare key is looked up in that order.
-    """
-    solver_settings: dict[str, Any] = {}
-    top: dict[str, Any] = {}
-    struct = dict(case.structure)
-    known_solver = set(solver_cls.settings_spec)
-    known_struct = set(k for k in case.structure if k != "kind")
-    for item in items:
-        if "=" not in item:
-            raise UsageError(f"--set {item!r}: expected KEY=VALUE")
-        key, value = (s.strip() for s in item.split("=", 1))
-        scope, _, bare = key.rpartition(".")
-        if scope not in ("", "solver", "case", "structure"):
-            raise UsageError(f"--set {key!r}: prefix must be solver., case. or structure.")
-        if scope in ("", "solver") and bare in known_solver:
-            solver_settings[bare] = solver_cls.settings_spec[bare].coerce(bare, value)
-        elif scope in ("", "case") and bare in CASE_KEYS:
-            try:
-                top[bare] = int(value) if bare == "n_per_period" else float(value)
-            except ValueError:
-                raise UsageError(f"--set {key}: expected a number, got {value!r}") from None
-            if top[bare] <= 0 and bare != "mach":
-                raise UsageError(f"--set {key}: must be positive, got {value!r}")
-        elif scope in ("", "structure") and bare in known_struct:
-            try:
-                struct[bare] = float(value)
-            except ValueError:
-                raise UsageError(f"--set {key}: expected a number, got {value!r}") from None
-        else:
-            known = sorted({f"solver.{k}" for k in known_solver} | {f"case.{k}" for k in CASE_KEYS}
-                           | {f"structure.{k}" for k in known_struct})
-            raise UsageError(f"--set {key!r}: not a setting of case {case.name!r} or solver {solver_cls.name!r}; known: {', '.join(known)}")
-    new = dataclasses.replace(case, structure=struct, **top)
-    if struct != case.structure:
-        from benchsuite.structure import structure_from_case
-
-        structure_from_case(new)
-    return new, solver_settings
-
-
-def _setup(args) -> tuple[Case, Any, dict]:
-    from benchsuite.simulate import resolve_case
-
-    reg = _registry()
-    case = resolve_case(args.case or setting("case", None, getattr(args, "case_default", "isogai-a")), reg)
-    solver_name = args.solver or case.default_solver
-    solver_cls = reg.solver(solver_name)
-    case, solver_settings = apply_overrides(case, solver_cls, args.set or [])
-    return case, solver_cls, solver_settings
 
 
 def _scheme_and_n(args, case: Case) -> tuple[str, int]:
@@ -370,6 +302,49 @@ def _int_list(text: str, flag: str) -> list[int]:
     return vals
 
 
+# -- validate ---------------------------------------------------------------------------------------
+def _study_listing() -> str:
+    reg = _registry()
+    lines = ["studies:"]
+    for name, st in reg.items("studies").items():
+        cost = f" ({st.cost})" if st.cost else ""
+        lines.append(f"  {name:<22} {st.description}{cost}")
+    return "\n".join(lines) if len(lines) > 1 else "studies: (none registered)"
+
+
+def cmd_validate(args) -> int:
+    from benchsuite.validate import run_study
+
+    reg = _registry()
+    if not args.study:
+        rows = [{"name": n, "solver": st.solver, "out": st.out, "cost": st.cost, "description": st.description,
+                 "options": {k: o.default for k, o in st.options.items()}} for n, st in reg.items("studies").items()]
+        if args.json:
+            print(json.dumps({"studies": rows}, indent=2, default=str))
+        else:
+            print(_study_listing())
+        return ExitCode.OK
+    study = reg.study(args.study)
+    options: dict[str, Any] = {}
+    for item in args.set or []:
+        if "=" not in item:
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE")
+        key, value = (x.strip() for x in item.split("=", 1))
+        options[key] = value
+    import shlex
+
+    words = sys.argv[1:] if Path(sys.argv[0]).name == "benchsuite" else ["validate", args.study]
+    command = shlex.join(["benchsuite", *words])
+    summary, ctx = run_study(study, args.reports, options, force=args.force, command=command, quiet=args.json)
+    out = {"study": study.name, "reports": str(ctx.out), "units_reused": ctx.reused, "units_computed": ctx.computed,
+           **summary}
+    if args.json:
+        print(json.dumps(out, default=float))
+    else:
+        _print_summary(f"validate {study.name}", {k: v for k, v in out.items() if not isinstance(v, (list, dict))})
+    return ExitCode.OK
+
+
 # -- entry point ------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="benchsuite", description="Benchmark loosely coupled CFD-based flutter schemes.")
@@ -404,6 +379,15 @@ def build_parser() -> argparse.ArgumentParser:
     po.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting")
     po.add_argument("--json", action="store_true")
     po.set_defaults(func=cmd_order, case_default="typical-section")
+
+    pv = sub.add_parser("validate", help="list or run the validation studies that plugins register",
+                        epilog=_study_listing(), formatter_class=argparse.RawDescriptionHelpFormatter)
+    pv.add_argument("study", nargs="?", help="the study to run (none: list them)")
+    pv.add_argument("--reports", help="reports root; the study writes below it in its own folder (default: reports)")
+    pv.add_argument("--set", action="append", metavar="KEY=VALUE", help="a study option (listed by --json)")
+    pv.add_argument("--force", action="store_true", help="recompute the study's stored units")
+    pv.add_argument("--json", action="store_true", help="print one JSON object")
+    pv.set_defaults(func=cmd_validate)
 
     for extra in _extra_commands():
         extra(sub)

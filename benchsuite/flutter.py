@@ -1,28 +1,55 @@
-"""Flutter speed at fixed Mach: the root in ``V*`` of the identified growth rate.
+r"""The flutter search: the root in ``V*`` of the identified growth rate, at fixed Mach and N.
 
-Each evaluation is one :func:`benchsuite.simulate.simulate` run; its growth rate is identified by
-the matrix pencil over the last periods (:mod:`benchsuite.analysis`).  The root is bracketed by
-stepping geometrically from a starting guess (the flow solver's linear reference if it has one, else
-the case's ``vstar``) and then found by Brent's method.  A root whose mode turns outside
-``PARASITIC_BAND`` of the reference flutter frequency is a parasitic (numerical) mode's, not a flutter
-point: the search reports the scheme ``unstable`` there and keeps the root as ``parasitic_root``.
+This is the one search of benchsuite: ``benchsuite flutter``, every flutter unit of a sweep and every
+validation study call :func:`flutter_search` (or :func:`find_flutter`, which resolves names first), so
+they agree on the same configuration to the last digit.
+
+Each evaluation ``g(V*)`` is one :func:`benchsuite.simulate.simulate` run of ``periods`` flutter
+periods; its growth rate is identified by the matrix pencil (:mod:`benchsuite.analysis`).  A run that
+diverges counts as growing (its identified growth rate if positive, else ``1 / T_flutter``).
+
+Rules (one set, for every caller):
+
+bracketing
+    From ``vstar_guess`` a first relative step ``step`` towards the root (up where the response decays,
+    down where it grows), then secant extrapolation (10 % past the predicted root), never further than
+    the geometric step ``step * grow^k``; ``unstable`` if the response grows at every speed down to
+    ``vmin_factor * vstar_guess``, ``not-bracketed`` if it decays up to ``vmax_factor * vstar_guess``.
+refinement
+    Secant steps safeguarded by the bracket (regula falsi where a secant step leaves it, bisection when
+    ``|g|`` stops halving twice), stopping once the next step is below ``xtol * vstar_guess``: the root
+    is that last estimate.
+the parasitic-mode verdict
+    The mode that grows beyond the root (the run nearest the root on its growing side,
+    :func:`growing_run`) is what the root is the onset of.  Where it turns outside ``PARASITIC_BAND``
+    times the reference flutter frequency the root is a parasitic (numerical) mode's: the scheme is
+    ``unstable`` at this N (:func:`root_status`), and the search stops refining such a root once its
+    bracket is within ``parasitic_xtol`` (relative) instead of ``xtol``.
+
+The result (:class:`FlutterResult`) keeps every run with its timings and counters; its
+:meth:`FlutterResult.as_dict` is the record a sweep stores.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
-from typing import Callable
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable
 
-from scipy.optimize import brentq
+import numpy as np
 
-from benchsuite.api import FlowSolver
+from benchsuite.api import BenchsuiteError, FlowSolver
 from benchsuite.plugins import Registry, default_registry
 from benchsuite.simulate import flutter_frequency, make_solver, reference_flutter, resolve_case, simulate
 
-#: A root whose mode turns at a frequency outside this band around the reference flutter frequency
-#: belongs to a parasitic (numerical) mode: the scheme is unstable there, whatever the root's value.
+#: A root whose growing mode turns at a frequency outside this band around the reference flutter
+#: frequency belongs to a parasitic (numerical) mode: the scheme is unstable there, whatever the root.
 PARASITIC_BAND = (0.5, 2.0)
+#: A search stops refining a parasitic mode's root once its bracket is this narrow (relative).
+PARASITIC_XTOL = 1e-4
+#: The search's parameters, everywhere (``benchsuite flutter``, sweeps, studies) unless a caller says.
+DEFAULT_SEARCH = {"step": 0.01, "grow": 1.6, "vmin_factor": 0.25, "vmax_factor": 4.0, "xtol": 1e-8, "max_iter": 40}
 
 
 def in_band(w: float | None, omega_ref: float) -> bool:
@@ -37,128 +64,329 @@ def is_parasitic(w: float | None, omega_ref: float) -> bool:
 
 def flutter_frequency_at(nearest: float | None, growing: float | None, omega_ref: float | None) -> float | None:
     """A flutter root's frequency: the nearest run's, unless a parasitic mode decays slowest there while
-    the mode growing beyond the root is the flutter mode (then the growing run's).  Both searches."""
+    the mode growing beyond the root is the flutter mode (then the growing run's)."""
     if omega_ref is not None and not in_band(nearest, omega_ref) and in_band(growing, omega_ref):
         return growing
     return nearest
 
 
+def growing_run(runs: list[dict], v: float) -> dict:
+    """Of a flutter search's runs, the one nearest ``v`` whose response grows (the nearest run where
+    none does): beyond a root, the mode the root is the onset of."""
+    grow = [r for r in runs if r["search_growth_rate"] > 0] or runs
+    return min(grow, key=lambda r: abs(r["vstar"] - v))
+
+
+def root_status(result: dict, omega_ref: float) -> str:
+    """``ok``, ``unstable`` (no root, or the root of a parasitic mode: the mode growing beyond it turns
+    outside ``PARASITIC_BAND``) or ``not-bracketed``, of a flutter search's record.
+
+    The growing mode is the record's ``growing_frequency``, or for records from before that was kept,
+    found again from its runs (:func:`growing_run`).  A search that stopped at a parasitic root stays
+    ``unstable``: its root is refined only to ``parasitic_rule['xtol']``, so a later, wider band cannot
+    make it a flutter point (recompute the unit, ``--force``)."""
+    status = result.get("status")
+    if status != "ok":
+        return str(status)
+    if result.get("parasitic_stop"):
+        return "unstable"
+    w = result.get("growing_frequency")
+    if w is None:
+        root, runs = result.get("flutter_speed_index"), result.get("runs") or []
+        w = (growing_run(runs, root)["frequency"] if root is not None and runs and
+             all("search_growth_rate" in r for r in runs) else result.get("flutter_frequency"))
+    return "ok" if in_band(w, omega_ref) else "unstable"
+
+
+# -- one run of a search ------------------------------------------------------------------------------
+def _identify(resp) -> tuple[float, float]:
+    """``(growth_rate, frequency)`` of a response, NaN where it cannot be identified (too short)."""
+    if len(resp.t) < 16:
+        return math.nan, math.nan
+    try:
+        ident = resp.identify()
+    except (ValueError, np.linalg.LinAlgError):
+        return math.nan, math.nan
+    return float(ident.growth_rate), float(ident.frequency)
+
+
+def run_summary(resp, cpu: float) -> dict:
+    """What a search (or a stability unit) keeps of one run: the identified mode, counters, timings."""
+    g, w = _identify(resp)
+    return {"vstar": resp.vstar, "status": resp.status, "reason": resp.reason, "growth_rate": g, "frequency": w,
+            "steps": len(resp.t) - 1, "fluid_solves": resp.fluid_solves, "startup_fluid_solves": resp.startup_fluid_solves,
+            "pseudo_iterations": resp.pseudo_iterations, "wall_time_s": resp.wall_time_s, "cpu_time_s": cpu,
+            "fluid_wall_time_s": resp.fluid_wall_time_s}
+
+
 @dataclass
 class FlutterRun:
+    """One run of a search: ``search_growth_rate`` is what the root-finder saw (a diverged run's is
+    positive); the rest is :func:`run_summary`."""
+
     vstar: float
     growth_rate: float
     frequency: float
     status: str
-    fluid_solves: int
-    wall_time_s: float
+    search_growth_rate: float
+    reason: str = ""
+    steps: int = 0
+    fluid_solves: int = 0
+    startup_fluid_solves: int = 0
+    pseudo_iterations: int = 0
+    wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0
+    fluid_wall_time_s: float = 0.0
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "FlutterRun":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
 
 
 @dataclass
 class FlutterResult:
-    """The flutter point found by one scheme at one N, and the runs it took.
+    """What one search found: its raw root, the verdict on it, and every run it took.
 
-    ``status``: ``ok``; ``unstable`` (growth at every speed down to ``vmin``, or a root whose mode
-    turns outside ``PARASITIC_BAND``, kept as ``parasitic_root`` and ``parasitic_frequency``: the scheme
-    is numerically unstable at this N); ``not-bracketed`` (no growth up to ``vmax``).
+    ``search_status`` is the search's own outcome (``ok``: a root was found; ``unstable``: growth at
+    every speed down to the lower limit; ``not-bracketed``: decay up to the upper limit); ``status`` is
+    the verdict (:func:`root_status`): ``ok`` only where the root is a flutter point, ``unstable``
+    also where it is a parasitic mode's.  ``flutter_speed_index`` is the root where the verdict is
+    ``ok`` (else ``None``, the root then in ``parasitic_root``).
     """
 
-    case: str
-    solver: str
-    scheme: str
-    n_per_period: int
-    flutter_speed_index: float | None
-    flutter_frequency: float | None
-    status: str
-    runs: list[FlutterRun] = field(default_factory=list)
-    parasitic_root: float | None = None       # an unstable search's root of a parasitic mode, and its frequency
-    parasitic_frequency: float | None = None
+    search_status: str
+    root: float | None
+    frequency: float | None
+    growing_frequency: float | None
+    vstar_guess: float
+    runs: list[dict] = field(default_factory=list)
+    omega_ref: float | None = None
+    parasitic_stop: bool = False
+    parasitic_xtol: float = PARASITIC_XTOL
+    case: str = ""
+    solver: str = ""
+    scheme: str = ""
+    n_per_period: int = 0
+
+    # -- the verdict ------------------------------------------------------------------------------
+    @property
+    def status(self) -> str:
+        if self.omega_ref is None or self.search_status != "ok":
+            return "unstable" if self.parasitic_stop else self.search_status
+        return root_status(self.as_dict(), self.omega_ref)
+
+    @property
+    def flutter_speed_index(self) -> float | None:
+        return self.root if self.status == "ok" else None
+
+    @property
+    def flutter_frequency(self) -> float | None:
+        return self.frequency if self.status == "ok" else None
+
+    @property
+    def parasitic_root(self) -> float | None:
+        return self.root if self.status == "unstable" and self.root is not None else None
+
+    @property
+    def parasitic_frequency(self) -> float | None:
+        return self.growing_frequency if self.parasitic_root is not None else None
+
+    # -- what it cost -----------------------------------------------------------------------------
+    @property
+    def run_list(self) -> list[FlutterRun]:
+        return [FlutterRun.from_dict(r) for r in self.runs]
 
     @property
     def fluid_solves(self) -> int:
-        return sum(r.fluid_solves for r in self.runs)
+        return int(sum(r["fluid_solves"] for r in self.runs))
 
     @property
     def wall_time_s(self) -> float:
-        return sum(r.wall_time_s for r in self.runs)
+        return float(sum(r["wall_time_s"] for r in self.runs))
 
+    # -- the stored record ------------------------------------------------------------------------
     def as_dict(self) -> dict:
-        d = asdict(self)
-        d["n_runs"] = len(self.runs)
-        d["fluid_solves"] = self.fluid_solves
-        d["wall_time_s"] = self.wall_time_s
-        return d
+        """The record a sweep's flutter unit stores (its keys are the store's, unchanged since schema 1)."""
+        return {"status": self.search_status, "flutter_speed_index": self.root, "flutter_frequency": self.frequency,
+                "growing_frequency": self.growing_frequency, "vstar_guess": self.vstar_guess, "runs": self.runs,
+                "n_runs": len(self.runs), "parasitic_stop": self.parasitic_stop,
+                "parasitic_rule": {"band": list(PARASITIC_BAND), "xtol": self.parasitic_xtol,
+                                   "omega_ref": self.omega_ref}}
+
+    @classmethod
+    def from_dict(cls, d: dict, **names: Any) -> "FlutterResult":
+        rule = d.get("parasitic_rule") or {}
+        return cls(search_status=d["status"], root=d.get("flutter_speed_index"), frequency=d.get("flutter_frequency"),
+                   growing_frequency=d.get("growing_frequency"), vstar_guess=d.get("vstar_guess", math.nan),
+                   runs=list(d.get("runs") or []), omega_ref=rule.get("omega_ref"),
+                   parasitic_stop=bool(d.get("parasitic_stop")), parasitic_xtol=rule.get("xtol", PARASITIC_XTOL),
+                   **names)
 
 
-def find_flutter(case, solver: str | FlowSolver | None = None, scheme: str = "hlm4", n_per_period: int = 200, *,
-                 periods: float | None = None, vstar_guess: float | None = None, step: float = 0.05,
-                 vmin_factor: float = 0.25, vmax_factor: float = 4.0, xtol: float = 1e-6,
-                 solver_settings: dict | None = None, registry: Registry | None = None,
-                 on_run: Callable[[FlutterRun], None] | None = None) -> FlutterResult:
-    """Bracket and root-find ``V*`` where the identified growth rate crosses zero.
+def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: float, vstar_guess: float, *,
+                   step: float = DEFAULT_SEARCH["step"], grow: float = DEFAULT_SEARCH["grow"],
+                   vmin_factor: float = DEFAULT_SEARCH["vmin_factor"], vmax_factor: float = DEFAULT_SEARCH["vmax_factor"],
+                   xtol: float = DEFAULT_SEARCH["xtol"], max_iter: int = DEFAULT_SEARCH["max_iter"], q0=None, qdot0=None,
+                   divergence_factor: float = 1e4, omega_ref: float | None = None,
+                   parasitic_xtol: float = PARASITIC_XTOL, registry=None,
+                   on_run: Callable[[FlutterRun], None] | None = None) -> tuple[FlutterResult, Any]:
+    """The flutter speed of one scheme at one N, by the rules of the module notes.
 
     Parameters
     ----------
-    step : float
-        First relative step of the bracket search; it grows by 1.6 each further step.
+    case, flow, scheme
+        A resolved case, a prepared flow solver and a scheme (name or class).
+    step, grow : float
+        First relative bracketing step and the factor by which it grows.
     vmin_factor, vmax_factor : float
         The search stays within ``[vmin_factor, vmax_factor] * vstar_guess``.
     xtol : float
-        Relative tolerance on ``V*`` of Brent's method.
+        Relative tolerance on the root (of ``vstar_guess``).
+    omega_ref : float or None
+        The reference flutter frequency; without it no root is judged parasitic.
+    on_run : callable, optional
+        Called with each :class:`FlutterRun` as it finishes (progress).
+
+    Returns
+    -------
+    (FlutterResult, Response)
+        The result and the first run's response (at ``vstar_guess``).
+
+    Notes
+    -----
+    At a jump of the identified growth rate (the dominant mode switches at the root) the secant steps
+    stall and each further digit costs bisections, about three runs a decade (EALM4 on the Isogai case
+    at N = 80: 38 runs, 57 minutes, of which the last 12 came after the bracket was within 1e-4):
+    hence ``parasitic_xtol``.
     """
+    runs: list[dict] = []
+    memo: dict[float, float] = {}
+    first: list = []
+
+    def g(v: float) -> float:
+        if v in memo:
+            return memo[v]
+        c0 = time.process_time()
+        resp = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, q0=q0, qdot0=qdot0,
+                        registry=registry, divergence_factor=divergence_factor)
+        run = run_summary(resp, time.process_time() - c0)
+        if not first:
+            first.append(resp)
+        gr = run["growth_rate"]
+        if resp.status == "diverged" and not (gr > 0):
+            gr = 1.0 / resp.period
+        if not math.isfinite(gr):
+            raise BenchsuiteError(f"no growth rate could be identified from the run at V* = {v:.6g} ({resp.status})")
+        run["search_growth_rate"] = gr
+        runs.append(run)
+        memo[v] = gr
+        if on_run is not None:
+            on_run(FlutterRun.from_dict(run))
+        return gr
+
+    def result(status: str, root: float | None, nearest: float | None = None, parasitic_stop: bool = False
+               ) -> tuple[FlutterResult, Any]:
+        freq = grow_freq = None
+        if root is not None:
+            near = root if nearest is None else nearest
+            grow_freq = growing_run(runs, root)["frequency"]
+            freq = flutter_frequency_at(next(r["frequency"] for r in runs if r["vstar"] == near), grow_freq, omega_ref)
+        return FlutterResult(search_status=status, root=root, frequency=freq, growing_frequency=grow_freq,
+                             vstar_guess=vstar_guess, runs=runs, omega_ref=omega_ref, parasitic_stop=parasitic_stop,
+                             parasitic_xtol=parasitic_xtol, n_per_period=int(n_per_period)), first[0]
+
+    v0 = float(vstar_guess)
+    g0 = g(v0)
+    if g0 == 0.0:
+        return result("ok", v0)
+    up = g0 < 0                                        # decaying at V0: flutter lies above
+    lo_lim, hi_lim = vmin_factor * v0, vmax_factor * v0
+
+    def toward(x: float, rel: float) -> float:
+        return min(x * (1.0 + rel), hi_lim) if up else max(x / (1.0 + rel), lo_lim)
+
+    # bracket: a first step of `step`, then secant extrapolation (10 % past the predicted root), never
+    # further than the geometric step `step * grow^k` would go, and that step where the secant points back
+    a, ga, h = v0, g0, step
+    b = toward(a, h)
+    gb = g(b)
+    tol = xtol * v0
+    if gb != ga:                                       # V0 may already be within tol of the root
+        x = a - ga * (b - a) / (gb - ga)
+        if abs(x - a) <= tol and abs(ga) <= abs(gb):
+            return result("ok", x, a)
+    while (ga > 0) == (gb > 0):
+        if b in (lo_lim, hi_lim):
+            return result("not-bracketed" if up else "unstable", None)
+        h *= grow
+        far = toward(b, h)
+        x = b - gb * (b - a) / (gb - ga) if gb != ga else far
+        beyond = (x > b) if up else (x < b)
+        if beyond:
+            x = b + 1.1 * (x - b)
+            x = min(x, far) if up else max(x, far)
+        else:
+            x = far
+        a, ga, b = b, gb, x
+        gb = g(b)
+    lo, glo, hi, ghi = (a, ga, b, gb) if a < b else (b, gb, a, ga)
+    xp, gp, xc, gc = a, ga, b, gb                       # the two latest points, newest last
+    slow = 0
+    for _ in range(max_iter):
+        x = xc - gc * (xc - xp) / (gc - gp) if gc != gp else 0.5 * (lo + hi)   # secant
+        if slow >= 2:
+            x, slow = 0.5 * (lo + hi), 0                # |g| not halving: bisect
+        if not lo < x < hi:
+            x = lo - glo * (hi - lo) / (ghi - glo)      # regula falsi inside the bracket
+            if not lo < x < hi:
+                x = 0.5 * (lo + hi)
+        if abs(x - xc) <= tol:
+            return result("ok", x, xc)                  # the last secant estimate, within tol of the last run
+        if abs(gp) < abs(gc) and gp != gc:             # or of the better of the last two
+            xb = xp - gp * (xp - xc) / (gp - gc)
+            if abs(xb - xp) <= tol:
+                return result("ok", xb, xp)
+        if hi - lo <= tol:
+            best = lo if abs(glo) < abs(ghi) else hi
+            return result("ok", best)
+        if hi - lo <= parasitic_xtol * v0 and omega_ref is not None and is_parasitic(
+                growing_run(runs, lo if glo > 0 else hi)["frequency"], omega_ref):
+            # what grows beyond the root is a parasitic mode: not a flutter point, however precisely pinned
+            best = lo if abs(glo) < abs(ghi) else hi
+            return result("ok", lo - glo * (hi - lo) / (ghi - glo), best, parasitic_stop=True)
+        gx = g(x)
+        if gx == 0.0:
+            return result("ok", x)
+        slow = slow + 1 if abs(gx) > 0.5 * abs(gc) else 0
+        if (gx > 0) == (glo > 0):
+            lo, glo = x, gx
+        else:
+            hi, ghi = x, gx
+        xp, gp, xc, gc = xc, gc, x, gx
+    return result("ok", xc)
+
+
+def find_flutter(case, solver: str | FlowSolver | None = None, scheme: str = "hlm4", n_per_period: int = 200, *,
+                 periods: float | None = None, vstar_guess: float | None = None, solver_settings: dict | None = None,
+                 registry: Registry | None = None, on_run: Callable[[FlutterRun], None] | None = None,
+                 **search: Any) -> FlutterResult:
+    """:func:`flutter_search` from names: resolve the case, make and prepare the solver, start at the
+    solver's reference flutter speed (else the case's ``vstar``), judge roots against the reference
+    flutter frequency.  ``search`` overrides :data:`DEFAULT_SEARCH` (``xtol``, ``step``, ...)."""
     registry = registry or default_registry()
     case = resolve_case(case, registry)
     flow = make_solver(case, solver, solver_settings, registry)
     if vstar_guess is None:
         vref = reference_flutter(case, flow)[0]
         vstar_guess = vref if vref is not None else case.vstar
-    runs: list[FlutterRun] = []
-    memo: dict[float, FlutterRun] = {}
-
-    def g(v: float) -> float:
-        if v in memo:
-            return memo[v].growth_rate
-        r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, registry=registry)
-        ident = r.identify()
-        run = FlutterRun(vstar=v, growth_rate=ident.growth_rate, frequency=ident.frequency, status=r.status,
-                         fluid_solves=r.fluid_solves, wall_time_s=r.wall_time_s)
-        memo[v] = run
-        runs.append(run)
-        if on_run is not None:
-            on_run(run)
-        return run.growth_rate
-
-    name = scheme if isinstance(scheme, str) else scheme.name
-    result = FlutterResult(case=case.name, solver=flow.name, scheme=name, n_per_period=int(n_per_period),
-                           flutter_speed_index=None, flutter_frequency=None, status="", runs=runs)
-    v0 = float(vstar_guess)
-    g0 = g(v0)
-    direction = -1.0 if g0 > 0 else 1.0
-    lo_lim, hi_lim = vmin_factor * v0, vmax_factor * v0
-    a, ga, h = v0, g0, step
-    while True:
-        b = a * (1.0 + direction * h) if direction > 0 else a / (1.0 + h)
-        b = min(max(b, lo_lim), hi_lim)
-        gb = g(b)
-        if (ga > 0) != (gb > 0):
-            break
-        if b in (lo_lim, hi_lim):
-            result.status = "unstable" if direction < 0 else "not-bracketed"
-            return result
-        a, ga, h = b, gb, h * 1.6
-    lo, hi = sorted((a, b))
-    vf = brentq(g, lo, hi, xtol=xtol * v0, rtol=1e-12, maxiter=60)
-    g(vf)
-    # the mode that grows beyond the root (the run nearest it on its growing side, whichever side
-    # Brent's last point fell on) is what the root is the onset of: a flutter point only where that
-    # mode turns at the flutter frequency
-    grows = min((r for r in memo.values() if r.growth_rate > 0), key=lambda r: abs(r.vstar - vf))
-    omega_ref = flutter_frequency(case, flow)
-    if in_band(grows.frequency, omega_ref):
-        result.flutter_speed_index = vf
-        result.flutter_frequency = flutter_frequency_at(memo[vf].frequency, grows.frequency, omega_ref)
-        result.status = "ok"
-    else:
-        result.parasitic_root, result.parasitic_frequency = vf, grows.frequency
-        result.flutter_frequency = None
-        result.status = "unstable"
-    return result
+    unknown = set(search) - set(DEFAULT_SEARCH) - {"q0", "qdot0", "divergence_factor", "parasitic_xtol"}
+    if unknown:
+        raise TypeError(f"find_flutter: unknown search parameter(s) {', '.join(sorted(unknown))}")
+    params = {**DEFAULT_SEARCH, **search}
+    res, _ = flutter_search(case, flow, scheme, n_per_period, float(case.periods if periods is None else periods),
+                            vstar_guess, omega_ref=flutter_frequency(case, flow), registry=registry, on_run=on_run,
+                            **params)
+    res.case, res.solver = case.name, flow.name
+    res.scheme = scheme if isinstance(scheme, str) else scheme.name
+    return res

@@ -28,3 +28,15 @@ def benchsuite_flow_solvers() -> list:
 @hookspec
 def benchsuite_cases() -> list:
     """Return a list of :class:`benchsuite.api.Case` objects, each with a unique ``name``."""
+
+
+@hookspec
+def benchsuite_studies() -> list:
+    """Return a list of :class:`benchsuite.api.Study` objects (validation studies of a flow solver or
+    a case), each with a unique ``name``; ``benchsuite validate`` lists and runs them."""
+
+
+@hookspec(firstresult=True)
+def benchsuite_case_from_file(path: str):
+    """Return the :class:`benchsuite.api.Case` of a case file at ``path`` if this plugin reads its
+    format, else ``None`` (the first plugin that answers wins)."""

@@ -15,14 +15,15 @@ from typing import Any
 import pluggy
 
 from benchsuite import hookspecs
-from benchsuite.api import BenchsuiteError
+from benchsuite.errors import BenchsuiteError
 
 KINDS = {
     "schemes": "benchsuite_schemes",
     "solvers": "benchsuite_flow_solvers",
     "cases": "benchsuite_cases",
+    "studies": "benchsuite_studies",
 }
-_SINGULAR = {"schemes": "scheme", "solvers": "flow solver", "cases": "case"}
+_SINGULAR = {"schemes": "scheme", "solvers": "flow solver", "cases": "case", "studies": "study"}
 
 
 class UnknownNameError(BenchsuiteError):
@@ -95,6 +96,16 @@ class Registry:
 
     def case(self, name: str):
         return self.get("cases", name)
+
+    def study(self, name: str):
+        return self.get("studies", name)
+
+    def case_from_file(self, path: str):
+        """The case of a case file, read by the first plugin that knows its format."""
+        case = self.pm.hook.benchsuite_case_from_file(path=str(path))
+        if case is None:
+            raise BenchsuiteError(f"{path}: no plugin reads this case file")
+        return case
 
     def invalidate(self) -> None:
         self._cache.clear()

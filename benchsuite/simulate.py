@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver, RunSetup
 from benchsuite.plugins import Registry, default_registry
-from benchsuite.structure import Structure, structure_from_case
+from benchsuite.structure import Structure, initial_state, structure_from_case
 
 DIVERGENCE_FACTOR = 1.0e4
 
@@ -28,11 +28,10 @@ def resolve_case(case: Case | str | Path, registry: Registry | None = None) -> C
     if isinstance(case, Case):
         return case
     text = str(case)
+    registry = registry or default_registry()
     if text.endswith(".toml") or Path(text).is_file():
-        from benchsuite_plugins.cases.toml_cases import load_case
-
-        return load_case(text)
-    return (registry or default_registry()).case(text)
+        return registry.case_from_file(text)
+    return registry.case(text)
 
 
 def make_solver(case: Case, solver: str | FlowSolver | None = None, settings: dict | None = None,
@@ -201,7 +200,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         )
     flow = make_solver(case, solver, solver_settings, registry)
     structure = structure_from_case(case)
-    cq0, cqd0 = case.initial_state()
+    cq0, cqd0 = initial_state(case)
     q0 = cq0 if q0 is None else np.asarray(q0, float)
     qdot0 = cqd0 if qdot0 is None else np.asarray(qdot0, float)
     dt = time_step(case, flow, n_per_period)

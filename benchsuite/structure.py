@@ -142,3 +142,15 @@ def structure_from_case(case: Case) -> Structure:
             raise BenchsuiteError(f"case {case.name!r}: [structure] lacks {missing[0]!r} (modal needs {', '.join(MODAL_KEYS)})")
         return modal_structure(**s)
     raise BenchsuiteError(f"case {case.name!r}: unknown structure kind {kind!r} (typical-section or modal)")
+
+
+def initial_state(case: Case) -> tuple[NDArray, NDArray]:
+    """``(q0, qdot0)`` of a case's default perturbation (``qdot0[-1] = 0.01`` where it gives none)."""
+    n = structure_from_case(case).n_dof
+    q0 = np.zeros(n)
+    qd0 = np.zeros(n)
+    q0[: len(case.perturbation.get("q0", []))] = case.perturbation.get("q0", [])
+    qd0[: len(case.perturbation.get("qdot0", []))] = case.perturbation.get("qdot0", [])
+    if not (np.any(q0) or np.any(qd0)):
+        qd0[-1] = 0.01
+    return q0, qd0

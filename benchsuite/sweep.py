@@ -61,18 +61,16 @@ import numpy as np
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver
 from benchsuite.executors import EXECUTORS, limit_blas_threads, make_executor
-from benchsuite.flutter import (PARASITIC_BAND, flutter_frequency_at, in_band,  # noqa: F401 - the report's band
-                                is_parasitic)
+from benchsuite.flutter import (DEFAULT_SEARCH, PARASITIC_BAND, PARASITIC_XTOL, flutter_search,  # noqa: F401
+                                growing_run, in_band, root_status, run_summary)
 from benchsuite.store import CorruptResult, Record, ResultsStore, config_key, provenance
+from benchsuite.structure import initial_state
 
 PAPER_N = (40, 75, 100, 200, 600, 1800, 3600)
 TABLES = ("convergence", "stability", "cost")
-DEFAULT_SEARCH = {"step": 0.01, "grow": 1.6, "vmin_factor": 0.25, "vmax_factor": 4.0, "xtol": 1e-8, "max_iter": 40}
 DEFAULT_STABILITY = {"fraction": 0.9, "periods": 10.0, "tolerance": 0.5, "damping_tolerance": 1.0,
                      "grid_ratio": 1.5}
 HISTORY_SAMPLES_PER_PERIOD = 200
-#: A flutter search stops refining a parasitic mode's root once its bracket is this narrow (relative).
-PARASITIC_XTOL = 1e-4
 
 
 # =================================================================================================
@@ -189,7 +187,7 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
         raise BenchsuiteError("stability periods and tolerances must be positive and the grid ratio above 1")
     if search_start is not None and not (search_start > 0 and math.isfinite(search_start)):
         raise BenchsuiteError(f"--search-start must be a positive V*, got {search_start}")
-    q0, qd0 = case.initial_state()
+    q0, qd0 = initial_state(case)
     extra = {} if search_start is None else {"search_start": float(search_start)}
     return {
         **extra,
@@ -247,25 +245,6 @@ def _flow_for(config: dict, case: Case, registry) -> FlowSolver:
     return flow
 
 
-def _identify(resp) -> tuple[float, float]:
-    """``(growth_rate, frequency)`` of a response, NaN where it cannot be identified (too short)."""
-    if len(resp.t) < 16:
-        return math.nan, math.nan
-    try:
-        ident = resp.identify()
-    except (ValueError, np.linalg.LinAlgError):
-        return math.nan, math.nan
-    return float(ident.growth_rate), float(ident.frequency)
-
-
-def _run_summary(resp, cpu: float) -> dict:
-    g, w = _identify(resp)
-    return {"vstar": resp.vstar, "status": resp.status, "reason": resp.reason, "growth_rate": g, "frequency": w,
-            "steps": len(resp.t) - 1, "fluid_solves": resp.fluid_solves, "startup_fluid_solves": resp.startup_fluid_solves,
-            "pseudo_iterations": resp.pseudo_iterations, "wall_time_s": resp.wall_time_s, "cpu_time_s": cpu,
-            "fluid_wall_time_s": resp.fluid_wall_time_s}
-
-
 def _history(resp, samples_per_period: int) -> dict[str, np.ndarray]:
     stride = max(1, math.ceil(resp.n_per_period / samples_per_period))
     idx = np.arange(0, len(resp.t), stride)
@@ -277,147 +256,6 @@ def _history(resp, samples_per_period: int) -> dict[str, np.ndarray]:
 def _scheme_info(cls) -> dict:
     return {"order": cls.order, "family": cls.family or "", "fluid_solves_per_step": cls.fluid_solves_per_step,
             "history": cls.history, "min_steps_per_period": cls.min_steps_per_period}
-
-
-def flutter_search(case: Case, flow: FlowSolver, scheme, n_per_period: int, periods: float, vstar_guess: float, *,
-                   step: float = 0.01, grow: float = 1.6, vmin_factor: float = 0.25, vmax_factor: float = 4.0,
-                   xtol: float = 1e-8, max_iter: int = 40, q0=None, qdot0=None, divergence_factor: float = 1e4,
-                   omega_ref: float | None = None, parasitic_xtol: float = PARASITIC_XTOL,
-                   registry=None) -> tuple[dict, Any]:
-    """The flutter speed of one scheme at one N; returns ``(result, first_response)``.
-
-    The same search as :func:`benchsuite.flutter.find_flutter` (bracket by geometric steps from
-    ``vstar_guess``, ``unstable`` if the response grows at every speed down to ``vmin_factor *
-    vstar_guess``, ``not-bracketed`` if it decays up to ``vmax_factor * vstar_guess``), but it keeps
-    the runs' responses and timings, and it brackets and refines by secant steps (safeguarded by the
-    bracket, bisecting when ``|g|`` stops halving), stopping once the next secant step is below
-    ``xtol * vstar_guess``: the root is that last estimate.  That takes about one run fewer a search
-    than Brent's method, which shrinks the bracket to ``xtol``.  The flutter frequency is that of the
-    run nearest the root (or, where that run's mode turns outside ``PARASITIC_BAND`` and the growing
-    side's does not, the growing side's); ``growing_frequency`` that of the run nearest it on its
-    growing side (:func:`growing_run`), the mode the root is the onset of (:func:`root_status` calls
-    the root a parasitic mode's where that turns outside the band).
-
-    With ``omega_ref`` (the reference flutter frequency), a root whose bracket has narrowed to
-    ``parasitic_xtol * vstar_guess`` with that growing mode outside the band is not a flutter point (a
-    parasitic mode crosses zero, or grows on one side while the flutter mode decays on the other, a
-    jump in the identified growth rate): the search stops there (``parasitic_stop`` in the result,
-    with the rule it applied in ``parasitic_rule``, for these parameters are not part of a unit's
-    key) instead of refining it to ``xtol``.  At a jump the secant steps stall and each further digit
-    costs bisections, about three runs a decade (EALM4 on the Isogai case at N = 80: 38 runs, 57
-    minutes, of which the last 12 came after the bracket was within 1e-4).
-
-    Notes
-    -----
-    A run that diverges counts as growing: its growth rate is the identified one if positive, else
-    ``1 / T_flutter``.
-    """
-    from benchsuite.simulate import simulate
-
-    runs: list[dict] = []
-    memo: dict[float, float] = {}
-    first: list = []
-
-    def g(v: float) -> float:
-        if v in memo:
-            return memo[v]
-        c0 = time.process_time()
-        resp = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, q0=q0, qdot0=qdot0,
-                        registry=registry, divergence_factor=divergence_factor)
-        run = _run_summary(resp, time.process_time() - c0)
-        if not first:
-            first.append(resp)
-        gr = run["growth_rate"]
-        if resp.status == "diverged" and not (gr > 0):
-            gr = 1.0 / resp.period
-        if not math.isfinite(gr):
-            raise BenchsuiteError(f"no growth rate could be identified from the run at V* = {v:.6g} ({resp.status})")
-        run["search_growth_rate"] = gr
-        runs.append(run)
-        memo[v] = gr
-        return gr
-
-    def result(status: str, root: float | None, nearest: float | None = None, parasitic_stop: bool = False
-               ) -> tuple[dict, Any]:
-        freq = grow_freq = None
-        if root is not None:
-            near = root if nearest is None else nearest
-            grow_freq = growing_run(runs, root)["frequency"]
-            freq = flutter_frequency_at(next(r["frequency"] for r in runs if r["vstar"] == near), grow_freq, omega_ref)
-        return {"status": status, "flutter_speed_index": root, "flutter_frequency": freq,
-                "growing_frequency": grow_freq, "vstar_guess": vstar_guess, "runs": runs, "n_runs": len(runs),
-                "parasitic_stop": parasitic_stop,
-                "parasitic_rule": {"band": list(PARASITIC_BAND), "xtol": parasitic_xtol, "omega_ref": omega_ref}}, first[0]
-
-    v0 = float(vstar_guess)
-    g0 = g(v0)
-    if g0 == 0.0:
-        return result("ok", v0)
-    up = g0 < 0                                        # decaying at V0: flutter lies above
-    lo_lim, hi_lim = vmin_factor * v0, vmax_factor * v0
-
-    def toward(x: float, rel: float) -> float:
-        return min(x * (1.0 + rel), hi_lim) if up else max(x / (1.0 + rel), lo_lim)
-
-    # bracket: a first step of `step`, then secant extrapolation (10 % past the predicted root), never
-    # further than the geometric step `step * grow^k` would go, and that step where the secant points back
-    a, ga, h = v0, g0, step
-    b = toward(a, h)
-    gb = g(b)
-    tol = xtol * v0
-    if gb != ga:                                       # V0 may already be within tol of the root
-        x = a - ga * (b - a) / (gb - ga)
-        if abs(x - a) <= tol and abs(ga) <= abs(gb):
-            return result("ok", x, a)
-    while (ga > 0) == (gb > 0):
-        if b in (lo_lim, hi_lim):
-            return result("not-bracketed" if up else "unstable", None)
-        h *= grow
-        far = toward(b, h)
-        x = b - gb * (b - a) / (gb - ga) if gb != ga else far
-        beyond = (x > b) if up else (x < b)
-        if beyond:
-            x = b + 1.1 * (x - b)
-            x = min(x, far) if up else max(x, far)
-        else:
-            x = far
-        a, ga, b = b, gb, x
-        gb = g(b)
-    lo, glo, hi, ghi = (a, ga, b, gb) if a < b else (b, gb, a, ga)
-    xp, gp, xc, gc = a, ga, b, gb                       # the two latest points, newest last
-    slow = 0
-    for _ in range(max_iter):
-        x = xc - gc * (xc - xp) / (gc - gp) if gc != gp else 0.5 * (lo + hi)   # secant
-        if slow >= 2:
-            x, slow = 0.5 * (lo + hi), 0                # |g| not halving: bisect
-        if not lo < x < hi:
-            x = lo - glo * (hi - lo) / (ghi - glo)      # regula falsi inside the bracket
-            if not lo < x < hi:
-                x = 0.5 * (lo + hi)
-        if abs(x - xc) <= tol:
-            return result("ok", x, xc)                  # the last secant estimate, within tol of the last run
-        if abs(gp) < abs(gc) and gp != gc:             # or of the better of the last two
-            xb = xp - gp * (xp - xc) / (gp - gc)
-            if abs(xb - xp) <= tol:
-                return result("ok", xb, xp)
-        if hi - lo <= tol:
-            best = lo if abs(glo) < abs(ghi) else hi
-            return result("ok", best)
-        if hi - lo <= parasitic_xtol * v0 and omega_ref is not None and is_parasitic(
-                growing_run(runs, lo if glo > 0 else hi)["frequency"], omega_ref):
-            # what grows beyond the root is a parasitic mode: not a flutter point, however precisely pinned
-            best = lo if abs(glo) < abs(ghi) else hi
-            return result("ok", lo - glo * (hi - lo) / (ghi - glo), best, parasitic_stop=True)
-        gx = g(x)
-        if gx == 0.0:
-            return result("ok", x)
-        slow = slow + 1 if abs(gx) > 0.5 * abs(gc) else 0
-        if (gx > 0) == (glo > 0):
-            lo, glo = x, gx
-        else:
-            hi, ghi = x, gx
-        xp, gp, xc, gc = xc, gc, x, gx
-    return result("ok", xc)
 
 
 def execute_unit(config: dict, registry=None) -> dict:
@@ -473,12 +311,12 @@ def _execute_unit(config: dict, registry=None) -> dict:
         q0, qd0 = np.asarray(config["q0"], float), np.asarray(config["qdot0"], float)
         if config["kind"] == "flutter":
             s = config["search"]
-            res, first = flutter_search(case, flow, scheme_cls, config["n_per_period"], config["periods"], guess,
+            found, first = flutter_search(case, flow, scheme_cls, config["n_per_period"], config["periods"], guess,
                                         step=s["step"], grow=s["grow"], vmin_factor=s["vmin_factor"],
                                         vmax_factor=s["vmax_factor"], xtol=s["xtol"], max_iter=s["max_iter"],
                                         q0=q0, qdot0=qd0, divergence_factor=config["divergence_factor"],
                                         omega_ref=flutter_frequency(case, flow), registry=reg)
-            resp = first
+            res, resp = found.as_dict(), first
         elif config["kind"] == "stability":
             from benchsuite.simulate import simulate
 
@@ -486,7 +324,7 @@ def _execute_unit(config: dict, registry=None) -> dict:
             resp = simulate(case, flow, scheme_cls, vstar=config["vstar"], n_per_period=config["n_per_period"],
                             periods=config["periods"], q0=q0, qdot0=qd0, registry=reg,
                             divergence_factor=config["divergence_factor"])
-            res = _run_summary(resp, time.process_time() - c1)
+            res = run_summary(resp, time.process_time() - c1)
         else:
             raise BenchsuiteError(f"unknown unit kind {config['kind']!r}")
         res.update(scheme_info=_scheme_info(scheme_cls), dof_names=list(resp.dof_names), dt=resp.dt,
@@ -821,33 +659,6 @@ class Planner:
         an.complete = not needed and all(ss.status in ("done", "failed", "no-reference")
                                           for ss in an.stability.values())
         return an
-
-
-def growing_run(runs: list[dict], v: float) -> dict:
-    """Of a flutter search's runs, the one nearest ``v`` whose response grows (the nearest run where
-    none does): beyond a root, the mode the root is the onset of."""
-    grow = [r for r in runs if r["search_growth_rate"] > 0] or runs
-    return min(grow, key=lambda r: abs(r["vstar"] - v))
-
-
-def root_status(result: dict, omega_ref: float) -> str:
-    """``ok``, ``unstable`` (no root, or the root of a parasitic mode: the mode growing beyond it turns
-    outside ``PARASITIC_BAND``) or ``not-bracketed``, of a flutter search.  The growing mode is the
-    record's ``growing_frequency``, or for records from before that was kept, found again from its
-    runs (:func:`growing_run`).  A search that stopped at a parasitic root stays ``unstable``: its root
-    is refined only to ``parasitic_rule['xtol']``, so a later, wider band cannot make it a flutter
-    point (recompute the unit, ``--force``)."""
-    status = result.get("status")
-    if status != "ok":
-        return str(status)
-    if result.get("parasitic_stop"):
-        return "unstable"
-    w = result.get("growing_frequency")
-    if w is None:
-        root, runs = result.get("flutter_speed_index"), result.get("runs") or []
-        w = (growing_run(runs, root)["frequency"] if root is not None and runs and
-             all("search_growth_rate" in r for r in runs) else result.get("flutter_frequency"))
-    return "ok" if in_band(w, omega_ref) else "unstable"
 
 
 def finest_roots(an: Analysis) -> list[tuple[str, float]]:

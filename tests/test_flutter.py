@@ -47,22 +47,28 @@ def test_a_parasitic_modes_root_is_no_flutter_speed(monkeypatch):
     wf = flutter_frequency(c, flow)
     root = 0.4
 
-    def fake(above_frequency, below_frequency=0.75 * wf):
-        def simulate(case, flow_, scheme, vstar, **kw):
-            g, w = (0.004, above_frequency) if vstar > root else (-0.014, below_frequency)
-            ident = types.SimpleNamespace(growth_rate=g, frequency=w)
-            return types.SimpleNamespace(identify=lambda: ident, status="ok", fluid_solves=1, wall_time_s=0.0)
-        return simulate
+    import numpy as np
 
-    monkeypatch.setattr(flutter, "simulate", fake(26.0 * wf))
-    for guess in (0.83, 0.3):  # from above and from below: Brent's last point on either side of the root
+    def response(case, flow_, scheme, vstar, **kw):
+        return types.SimpleNamespace(vstar=vstar, status="ok", reason="", t=np.zeros(17), fluid_solves=1,
+                                     startup_fluid_solves=0, pseudo_iterations=0, wall_time_s=0.0,
+                                     fluid_wall_time_s=0.0, period=2 * np.pi / wf, n_per_period=80)
+
+    def fake(above_frequency, below_frequency=0.75 * wf):
+        return lambda resp: (0.004, above_frequency) if resp.vstar > root else (-0.014, below_frequency)
+
+    monkeypatch.setattr(flutter, "simulate", response)
+    monkeypatch.setattr(flutter, "_identify", fake(26.0 * wf))
+    for guess in (0.83, 0.3):  # from above and from below: the last point on either side of the root
         res = find_flutter(c, flow, "ealm4", 80, vstar_guess=guess)
         assert res.status == "unstable" and res.flutter_speed_index is None
-        assert res.parasitic_root == pytest.approx(root, rel=1e-5) and res.flutter_frequency is None
+        # one search, one rule: a parasitic root is refined only to PARASITIC_XTOL of the start
+        assert res.parasitic_root == pytest.approx(root, abs=flutter.PARASITIC_XTOL * guess)
+        assert res.flutter_frequency is None and res.search_status == "ok" and res.parasitic_stop
         assert res.parasitic_frequency == pytest.approx(26.0 * wf)
     # the flutter mode growing above is flutter, whatever decays below (here a parasitic mode)
     for below in (0.75 * wf, 26.0 * wf):
-        monkeypatch.setattr(flutter, "simulate", fake(1.02 * wf, below))
+        monkeypatch.setattr(flutter, "_identify", fake(1.02 * wf, below))
         res = find_flutter(c, flow, "ealm4", 80, vstar_guess=0.83)
         assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, rel=1e-5)
         assert res.parasitic_root is None and res.flutter_frequency == pytest.approx(1.02 * wf)

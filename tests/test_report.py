@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from benchsuite import report, sweep
+from benchsuite import flutter, report, sweep
 from benchsuite.cli import main
 from benchsuite.executors import SerialExecutor
 from benchsuite.simulate import resolve_case
@@ -28,7 +28,8 @@ def _no_compute(monkeypatch):
         raise AssertionError("a report must not compute")
 
     monkeypatch.setattr(sweep, "execute_unit", refuse)
-    monkeypatch.setattr(sweep, "flutter_search", refuse)
+    monkeypatch.setattr(flutter, "flutter_search", refuse)
+    monkeypatch.setattr(flutter, "simulate", refuse)
 
 
 def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):

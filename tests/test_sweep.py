@@ -95,7 +95,8 @@ def test_flutter_search_agrees_with_find_flutter():
     flow = make_solver(case, "theodorsen")
     vf, _ = flow.reference_flutter(case, case.mach)
     ref = find_flutter(case, flow, "hlm2", 40, periods=6, vstar_guess=vf, xtol=1e-10)
-    res, first = flutter_search(case, flow, default_registry().scheme("hlm2"), 40, 6.0, vf)
+    found, first = flutter_search(case, flow, default_registry().scheme("hlm2"), 40, 6.0, vf)
+    res = found.as_dict()
     assert res["status"] == "ok"
     assert abs(res["flutter_speed_index"] / ref.flutter_speed_index - 1) < 1e-7
     assert first.vstar == vf and len(first.t) == 6 * 40 + 1
@@ -107,7 +108,8 @@ def test_flutter_search_reports_numerical_instability():
     case = resolve_case("isogai-a")
     flow = make_solver(case, "theodorsen")
     vf, _ = flow.reference_flutter(case, case.mach)
-    res, _ = flutter_search(case, flow, default_registry().scheme("ealm4"), 10, 6.0, vf)
+    found, _ = flutter_search(case, flow, default_registry().scheme("ealm4"), 10, 6.0, vf)
+    res = found.as_dict()
     assert res["status"] == "unstable" and res["flutter_speed_index"] is None
     assert all(r["search_growth_rate"] > 0 for r in res["runs"])
 
@@ -121,7 +123,7 @@ def test_flutter_search_stops_refining_a_parasitic_root(monkeypatch):
 
     import numpy as np
 
-    import benchsuite.simulate as simmod
+    from benchsuite import flutter as flutter_module
     from benchsuite import sweep
 
     root, omega = 0.4321, 1.0
@@ -133,12 +135,13 @@ def test_flutter_search_stops_refining_a_parasitic_root(monkeypatch):
 
     def runs_to_root(below, above):
         """``below``, ``above``: (growth rate, frequency) of the dominant mode on either side of the root."""
-        monkeypatch.setattr(sweep, "_identify", lambda resp: above if resp.vstar > root else below)
-        res, _ = flutter_search(None, None, None, 10, 1.0, 0.8, omega_ref=omega)
+        monkeypatch.setattr(flutter_module, "_identify", lambda resp: above if resp.vstar > root else below)
+        found, _ = flutter_search(None, None, None, 10, 1.0, 0.8, omega_ref=omega)
+        res = found.as_dict()
         assert res["status"] == "ok"
         return res
 
-    monkeypatch.setattr(simmod, "simulate", fake_simulate)
+    monkeypatch.setattr(flutter_module, "simulate", fake_simulate)
     flutter = runs_to_root((-0.02, 0.98 * omega), (0.01, 0.98 * omega))
     # EALM4 on the Isogai case at N = 80 (its stored runs): the flutter mode decays below, a parasitic
     # mode at 26 omega_f grows above

@@ -129,3 +129,9 @@ def case_dir() -> Path:
 @hookimpl
 def benchsuite_cases():
     return [load_case(p) for p in sorted(case_dir().glob("*.toml"))]
+
+
+@hookimpl(trylast=True)
+def benchsuite_case_from_file(path: str):
+    """Any case file no other plugin reads is taken for TOML (errors name the file and the key)."""
+    return load_case(path)

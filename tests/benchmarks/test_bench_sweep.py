@@ -18,7 +18,8 @@ def test_bench_flutter_search(benchmark, scheme, n):
     flow = make_solver(case, "theodorsen")
     vf, _ = flow.reference_flutter(case, case.mach)
     cls = default_registry().scheme(scheme)
-    res, _ = benchmark.pedantic(flutter_search, args=(case, flow, cls, n, 20.0, vf), rounds=3, warmup_rounds=1)
+    found, _ = benchmark.pedantic(flutter_search, args=(case, flow, cls, n, 20.0, vf), rounds=3, warmup_rounds=1)
+    res = found.as_dict()
     benchmark.extra_info.update(case=CASE, scheme=scheme, n_per_period=n, runs=res["n_runs"])
     assert res["status"] == "ok"
 

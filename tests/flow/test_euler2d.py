@@ -784,7 +784,7 @@ def test_transonic_dip_stores_reuses_and_continues_its_flutter_points(tmp_path, 
 
     import benchsuite.flutter
     import benchsuite.simulate
-    from benchsuite.flutter import FlutterResult, FlutterRun
+    from benchsuite.flutter import FlutterResult
     from benchsuite_plugins.flow.euler2d.validation import transonic_dip
 
     def boundary(M):
@@ -795,9 +795,11 @@ def test_transonic_dip_stores_reuses_and_continues_its_flutter_points(tmp_path, 
     def fake_find(case, flow, scheme, n, *, periods, vstar_guess, step, xtol):
         calls.append((case.mach, vstar_guess, n))
         v = boundary(case.mach)
-        runs = [FlutterRun(vstar=v, growth_rate=0.0, frequency=0.95, status="ok", fluid_solves=430, wall_time_s=1.0)]
-        return FlutterResult(case=case.name, solver="euler2d", scheme=scheme, n_per_period=n,
-                             flutter_speed_index=v, flutter_frequency=0.95 + case.mach / 100, status="ok", runs=runs)
+        run = dict(vstar=v, growth_rate=0.0, frequency=0.95, status="ok", search_growth_rate=0.0, fluid_solves=430,
+                   wall_time_s=1.0)
+        return FlutterResult(search_status="ok", root=v, frequency=0.95 + case.mach / 100, growing_frequency=0.95,
+                             vstar_guess=vstar_guess, runs=[run], omega_ref=0.979, case=case.name, solver="euler2d",
+                             scheme=scheme, n_per_period=n)
 
     monkeypatch.setattr(benchsuite.flutter, "find_flutter", fake_find)
     monkeypatch.setattr(benchsuite.simulate, "make_solver", lambda c, *a, **k: types.SimpleNamespace(

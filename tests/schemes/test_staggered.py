@@ -7,7 +7,7 @@ import pytest
 
 from benchsuite.plugins import default_registry
 from benchsuite.simulate import build_scheme, make_solver, resolve_case, simulate
-from benchsuite.structure import structure_from_case, typical_section
+from benchsuite.structure import initial_state, structure_from_case, typical_section
 from helpers import NoAero, decays_at, observed_order
 
 STAGGERED = ["css", "cps", "iss", "ips"]
@@ -111,7 +111,7 @@ def test_ips_fluid_advance_does_not_need_the_concurrent_structure_update():
     c = resolve_case("typical-section")
     flow = make_solver(c, "theodorsen")
     st = structure_from_case(c)
-    q0, qd0 = c.initial_state()
+    q0, qd0 = initial_state(c)
     vf, wf = flow.reference_flutter(c, 0.0)
     sch, _ = build_scheme(default_registry().scheme("ips"), st, flow, 0.9 * vf, 2 * math.pi / wf / 40, q0, qd0, c)
     for _ in range(3):

@@ -7,7 +7,7 @@ import pytest
 
 from benchsuite.plugins import default_registry
 from benchsuite.simulate import build_scheme, make_solver, resolve_case, simulate
-from benchsuite.structure import structure_from_case, typical_section
+from benchsuite.structure import initial_state, structure_from_case, typical_section
 from helpers import NoAero, observed_order
 
 
@@ -17,7 +17,7 @@ def _run(n_per_period=50, steps=60, **kw):
     c = resolve_case("typical-section")
     flow = make_solver(c, "theodorsen")
     st = structure_from_case(c)
-    q0, qd0 = c.initial_state()
+    q0, qd0 = initial_state(c)
     vf, wf = flow.reference_flutter(c, 0.0)
     cls = default_registry().scheme("gs-aitken")
     dt = 2 * math.pi / wf / n_per_period

@@ -665,7 +665,7 @@ def transonic_dip(machs=(0.7, 0.75, 0.8, 0.825, 0.85, 0.875, 0.9), case: str = "
             t0 = time.perf_counter()
             r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=0.1, xtol=xtol)
             pt = dict(mach=float(M), flutter_speed_index=r.flutter_speed_index, flutter_frequency=r.flutter_frequency,
-                      status=r.status, start=float(v0), runs=[vars(x) for x in r.runs],
+                      status=r.status, start=float(v0), runs=list(r.runs),
                       steady=dict(flow.steady_info) if hasattr(flow, "steady_info") else {},
                       wall_time_s=time.perf_counter() - t0, commit=commit, config=cfg)
             atomic_write_text(path, json.dumps(pt, indent=1, default=float) + "\n")
