@@ -31,17 +31,15 @@ import io
 import json
 import math
 import os
-import platform
-import socket
-import subprocess
 import tempfile
 import time
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from benchsuite.provenance import cpu_model, git_commit, machine_info  # noqa: F401 - re-exported
 
 SCHEMA = 1
 KEY_DIGITS = 20
@@ -89,37 +87,6 @@ def json_safe(obj: Any) -> Any:
 
 
 # -- provenance ----------------------------------------------------------------------------------
-@lru_cache(maxsize=1)
-def git_commit() -> str:
-    """``HEAD`` of the repository the package is imported from (``+dirty`` if it has changes), else ``unknown``."""
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "--no-optional-locks", "-C", str(here), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "") if head else "unknown"
-
-
-@lru_cache(maxsize=1)
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
-
-
-def machine_info() -> dict:
-    return {"hostname": socket.gethostname(), "cores": os.cpu_count(), "cpu_model": cpu_model(),
-            "platform": platform.platform(), "python": platform.python_version(), "numpy": np.__version__}
-
-
 def provenance() -> dict:
     from benchsuite import __version__
 

@@ -18,7 +18,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
-    "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study"},
+    "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
+             "provenance"},
     "runs": {"simulate", "analysis", "flutter", "verification", "overrides", "convergence"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
     "cli": {"cli"},

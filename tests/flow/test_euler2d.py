@@ -497,6 +497,15 @@ def test_steady_state_is_cached(tmp_path, monkeypatch):
     assert c.settings["k4"] != a.settings["k4"]
     c.prepare(section_case("naca0012", a=-0.5), 0.7)
     assert c.steady_info["cached"] is False
+    # the cache is keyed by the code that computes the state: other code never reads this one's
+    from benchsuite_plugins.flow.euler2d import code_digest
+    import benchsuite_plugins.flow.euler2d.solver as solver_module
+
+    assert a.steady_info["code"] == code_digest() and a.steady_info["computed_at"]
+    monkeypatch.setattr(solver_module, "code_digest", lambda: "0" * 20)
+    d = Euler2D(steady_drop=1e-1, multigrid=1)
+    d.prepare(section_case("naca0012", a=-0.5), 0.7)
+    assert d.steady_info["cached"] is False and d.steady_info["code"] == "0" * 20
 
 
 # --------------------------------------------------------------------------------------------

@@ -29,7 +29,7 @@ from pathlib import Path
 # the initialisation line goes to stderr (:func:`ensure_taichi`).
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
-__all__ = ["cache_dir", "ensure_taichi", "taichi_threads"]
+__all__ = ["cache_dir", "code_digest", "ensure_taichi", "taichi_threads"]
 
 _TAICHI_READY = False
 _TAICHI_THREADS: int | None = None
@@ -42,6 +42,23 @@ def cache_dir() -> Path:
     from benchsuite.config import cache_dir as harness_cache_dir
 
     return Path(harness_cache_dir())
+
+
+#: The modules whose code determines a solution (a steady state, a unit of a study): their digest keys
+#: the steady-state cache, so that a cached state is always one this code computed.
+SOLUTION_MODULES = ("physics.py", "kernels.py", "multigrid.py", "mesh.py", "solver.py")
+
+
+def code_digest() -> str:
+    """SHA-256 (20 hex digits) of the source of :data:`SOLUTION_MODULES`: any change of the code
+    that computes a flow solution (and, conservatively, of its comments) changes it."""
+    import hashlib
+
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in SOLUTION_MODULES:
+        h.update(name.encode() + b"\0" + (here / name).read_bytes() + b"\0")
+    return h.hexdigest()[:20]
 
 
 def ensure_taichi(num_threads: int | None = None) -> None:

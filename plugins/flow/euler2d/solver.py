@@ -94,12 +94,14 @@ from numpy.typing import NDArray
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver, RunSetup, Setting
 from benchsuite.hookspecs import hookimpl
-from benchsuite_plugins.flow.euler2d import cache_dir
+from benchsuite.provenance import git_commit
+from benchsuite_plugins.flow.euler2d import cache_dir, code_digest
 from benchsuite_plugins.flow.euler2d.mesh import AIRFOILS, LEVELS, make_mesh
 
 __all__ = ["Euler2D", "FlowDivergedError", "benchsuite_flow_solvers"]
 
-SCHEME_VERSION = "jst-rk5-irs-1"  # part of the steady cache key: bump when the discretisation changes
+SCHEME_VERSION = "jst-rk5-irs-1"  # a label of the discretisation in stored units' configurations (the steady
+# cache is keyed by the code itself, code_digest)
 MACH_RANGE = (0.05, 1.5)
 STEADY_FALLBACK_CFL = 2.5  # the plain five-stage scheme's CFL when the smoothed one diverges
 STALL_CYCLES = 15  # from this cycle on, a step whose residual is above its start, or twice its
@@ -252,10 +254,13 @@ class Euler2D(FlowSolver):
             self._far_field = None  # a later prepare() builds the level's own mesh again
 
     def steady_key(self) -> str:
+        """The steady-state cache key: the code that computes it (:func:`code_digest`), the mesh, the
+        flow condition and every setting that changes the state returned (the steady iterations'
+        CFL and smoothing decide which iterate within ``steady_drop`` it is)."""
         s = self.settings
-        payload = dict(version=SCHEME_VERSION, mesh=self.mesh.digest(), airfoil=self.mesh.airfoil,
+        payload = dict(code=code_digest(), mesh=self.mesh.digest(), airfoil=self.mesh.airfoil,
                        level=self.mesh.level, mach=round(self.mach, 12), alpha0=round(float(s["alpha0"]), 12),
-                       k2=s["k2"], k4=s["k4"], steady_drop=s["steady_drop"])
+                       k2=s["k2"], k4=s["k4"], steady_drop=s["steady_drop"], cfl=s["cfl"], smoothing=s["smoothing"])
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
 
     def steady_state(self) -> dict:
@@ -291,6 +296,7 @@ class Euler2D(FlowSolver):
         k.primitives(0, 0.0)
         self._steady_U = k.U.to_numpy()
         info = dict(self.coefficients(), iterations=it, residual_drop=r / r0, smoother=smoother, key=self.steady_key(),
+                    code=code_digest(), computed_at=git_commit(),
                     mach=self.mach, alpha0=float(s["alpha0"]), airfoil=self.mesh.airfoil, level=self.mesh.level,
                     far_field=float(self.mesh.far_field), wall_time_s=time.perf_counter() - t0)
         if s["steady_cache"]:
