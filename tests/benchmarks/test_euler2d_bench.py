@@ -25,6 +25,7 @@ import pytest
 
 from benchsuite.api import RunSetup
 from benchsuite.structure import typical_section
+from targets import hold
 
 LEVELS = ["coarse", "medium"]  # physical steps (each needs its steady state)
 RESIDUAL_LEVELS = ["coarse", "medium", "fine"]
@@ -122,10 +123,12 @@ def test_residual_taichi_vs_numpy(benchmark, level):
     tt, tn = float(np.median(times["taichi"])), float(np.median(times["numpy"]))
     benchmark.extra_info.update(level=level, cells=m.n_cells, taichi_s=tt, numpy_s=tn, speedup=tn / tt,
                                 cell_residuals_per_s=m.n_cells / tt)
+    hold(benchmark, "euler2d.residual_vs_numpy", tn / tt)
 
 
 _RATE_SCRIPT = """
-import importlib.util, json, time
+import importlib.util, json, os, sys, time
+sys.path.insert(0, os.path.dirname({path!r}))
 spec = importlib.util.spec_from_file_location("euler2d_bench", {path!r})
 mod = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(mod)
@@ -146,10 +149,14 @@ print(json.dumps(dict(rate=m.n_cells / best)))
 
 
 def residual_rate(level: str, threads: int) -> float:
-    """Cell residuals per second of the Taichi residual in a fresh process with ``threads`` threads."""
+    """Cell residuals per second of the Taichi residual in a fresh process with ``threads`` threads
+    (``level = "ceiling"``: the iterations per second of a plain compute-bound Taichi loop, the
+    machine's own thread-scaling ceiling)."""
     env = dict(os.environ, BENCHSUITE_TAICHI_THREADS=str(threads))
-    script = _RATE_SCRIPT.format(path=os.path.abspath(__file__), level=level)
-    out = subprocess.run([sys.executable, "-c", script], env=env,
+    here = os.path.dirname(os.path.abspath(__file__))
+    args = [os.path.join(here, "ceiling.py")] if level == "ceiling" else \
+        ["-c", _RATE_SCRIPT.format(path=os.path.abspath(__file__), level=level)]
+    out = subprocess.run([sys.executable, *args], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
     return json.loads(out.stdout.strip().splitlines()[-1])["rate"]
 
@@ -162,17 +169,22 @@ def test_residual_thread_scaling(benchmark, level):
     their speed-up is 1 by design (module notes of ``kernels``)."""
     threads = os.cpu_count() or 1
     rates = {1: [], threads: []}
+    ceiling = {1: [], threads: []}
 
     def measure():
         for _ in range(3):
             for n in rates:
                 rates[n].append(residual_rate(level, n))
+                ceiling[n].append(residual_rate("ceiling", n))
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
     r1, rn = float(np.median(rates[1])), float(np.median(rates[threads]))
+    c = float(np.median(ceiling[threads])) / float(np.median(ceiling[1]))
     benchmark.extra_info.update(level=level, rate_1_thread=r1, threads=threads, rate_all_threads=rn,
-                                speedup=rn / r1, rate_per_core=rn / threads,
+                                speedup=rn / r1, rate_per_core=rn / threads, ceiling_speedup=c,
                                 rates_1_thread=rates[1], rates_all_threads=rates[threads])
+    if level != "coarse":  # the coarse mesh runs on the calling thread by design (SERIAL_CELLS)
+        hold(benchmark, "euler2d.two_threads_of_ceiling", max(rn / r1 / c, (rn / r1) / 1.8))
 
 
 @pytest.mark.parametrize("level", LEVELS)
@@ -208,3 +220,42 @@ def test_physical_step_isogai(benchmark, level):
                                 pseudo_iterations_per_step=(s.counters.pseudo_iterations - it0) / steps,
                                 pseudo_tol=s.settings["pseudo_tol"], multigrid=s.settings["multigrid"],
                                 pseudo_max_iter=s.settings["pseudo_max_iter"])
+
+
+def test_step_cost_hlm4_against_ialm4(benchmark):
+    """The paper's cost claim (Table 2) on real CFD: HLM4 advances the flow once a step, IALM4 (its
+    predictor-corrector) twice, so an IALM4 step costs about twice an HLM4 step.  Isogai Case A on
+    the coarse mesh at N = 40, V* = 0.729, the steps after the start-up, alternated scheme by scheme
+    (medians of three rounds of 6 steps each)."""
+    import time
+
+    from benchsuite.simulate import build_scheme, make_solver, resolve_case, time_step
+    from benchsuite.structure import structure_from_case
+
+    case = resolve_case("isogai-a")
+    flow = make_solver(case, "euler2d")
+    st = structure_from_case(case)
+    dt = time_step(case, flow, 40)
+    per_step = {"hlm4": [], "ialm4": []}
+
+    def measure():
+        for _ in range(3):
+            for name in per_step:
+                sch, _ = build_scheme(_scheme(name), st, flow, 0.729, dt, np.zeros(2), np.array([0.0, 0.01]), case)
+                for _ in range(6):          # the start-up block and its first steps
+                    sch.step()
+                t0 = time.perf_counter()
+                for _ in range(6):
+                    sch.step()
+                per_step[name].append((time.perf_counter() - t0) / 6)
+
+    benchmark.pedantic(measure, rounds=1, iterations=1)
+    h, i = float(np.median(per_step["hlm4"])), float(np.median(per_step["ialm4"]))
+    benchmark.extra_info.update(case="isogai-a", N=40, hlm4_step_s=h, ialm4_step_s=i, ratio=i / h)
+    hold(benchmark, "euler2d.ialm4_step_over_hlm4_step", i / h)
+
+
+def _scheme(name):
+    from benchsuite.plugins import default_registry
+
+    return default_registry().scheme(name)
