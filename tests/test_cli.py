@@ -62,8 +62,27 @@ def test_flutter_json(capsys):
 
 
 def test_set_overrides_solver_and_structure(capsys):
-    rc, d = run_json(capsys, "run", "--scheme", "hlm2", *FAST, "--set", "time_order=2", "--set", "structure.mu=30")
-    assert rc == 0 and d["status"] == "ok"
+    """An accepted --set is applied: each override alone changes the run (the same run with its
+    default gives another response), and both together give what the API gives with both."""
+    from benchsuite.simulate import make_solver, resolve_case, simulate
+
+    def growth(*sets):
+        rc, d = run_json(capsys, "run", "--scheme", "hlm2", *FAST, *sets)
+        assert rc == 0 and d["status"] == "ok"
+        return d["growth_rate"]
+
+    base = growth()
+    solver_only = growth("--set", "time_order=2")
+    mu_only = growth("--set", "structure.mu=30")
+    both = growth("--set", "time_order=2", "--set", "structure.mu=30")
+    assert len({base, solver_only, mu_only, both}) == 4
+    import dataclasses
+
+    case = resolve_case("typical-section")
+    case = dataclasses.replace(case, structure={**case.structure, "mu": 30.0})
+    r = simulate(case, make_solver(case, "theodorsen", {"time_order": 2}), "hlm2", vstar=case.vstar,
+                 n_per_period=40, periods=3)
+    assert both == pytest.approx(r.identify().growth_rate, rel=1e-12)
 
 
 def test_out_writes_csv_and_png(tmp_path, capsys):
@@ -125,7 +144,14 @@ def test_case_file_path_runs(tmp_path, capsys):
 
 
 def test_console_script_installed():
-    out = subprocess.run([sys.executable, "-m", "benchsuite.cli", "list", "cases", "--json"], capture_output=True, text=True)
+    """The installed ``benchsuite`` script (beside this interpreter, as pip puts it) runs."""
+    import shutil
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("benchsuite")
+    exe = str(script) if script.exists() else shutil.which("benchsuite")
+    assert exe, "no benchsuite console script installed beside the interpreter or on PATH"
+    out = subprocess.run([exe, "list", "cases", "--json"], capture_output=True, text=True)
     assert out.returncode == 0 and "typical-section" in out.stdout
 
 

@@ -11,9 +11,27 @@ from benchsuite.executors import DaskExecutor, ProcessExecutor, SerialExecutor, 
 
 
 def test_blas_limit_is_idempotent():
-    first = limit_blas_threads(1)
-    assert isinstance(first, int)
-    assert limit_blas_threads(1) == 0
+    """In a fresh process (the test session's conftest has already set the limit in this one): the
+    first call sets the BLAS threads (to 1, as threadpoolctl then reports where it is installed),
+    the second does nothing and says so."""
+    import subprocess
+    import sys
+
+    script = ("import json\nfrom benchsuite.executors import limit_blas_threads\n"
+              "first = limit_blas_threads(1)\nsecond = limit_blas_threads(1)\n"
+              "try:\n    from threadpoolctl import threadpool_info\n"
+              "    threads = [p['num_threads'] for p in threadpool_info() if p.get('user_api') == 'blas']\n"
+              "except ImportError:\n    import ctypes\n    threads = []\n"
+              "    libs = {ln.split()[-1] for ln in open('/proc/self/maps') if 'blas' in ln.lower() and ln.split()[-1].startswith('/')}\n"
+              "    for path in libs:\n        lib = ctypes.CDLL(path)\n"
+              "        for sym in ('openblas_get_num_threads', 'scipy_openblas_get_num_threads', 'scipy_openblas_get_num_threads64_'):\n"
+              "            if hasattr(lib, sym):\n                threads.append(getattr(lib, sym)())\n"
+              "print(json.dumps(dict(first=first, second=second, threads=threads)))")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
+                         env={**os.environ, "OPENBLAS_NUM_THREADS": "2", "OMP_NUM_THREADS": "2"})
+    d = __import__("json").loads(out.stdout.strip().splitlines()[-1])
+    assert d["first"] >= 1 and d["second"] == 0
+    assert d["threads"] and set(d["threads"]) == {1}, d
 
 
 def test_serial_future_holds_result_or_exception():

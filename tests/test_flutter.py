@@ -17,12 +17,15 @@ def test_hlm4_n200_matches_monolithic_flutter_speed():
     assert len(res.runs) >= 3
 
 
-def test_ca_rk_converges_from_below_at_first_order():
-    """CA-R-K's frozen forces lag the motion: its flutter speed error roughly halves as N doubles."""
+def test_ca_rk_converges_from_above_at_first_order():
+    """CA-R-K (forces frozen over the step) on typical-section: its flutter speed lies above the exact
+    one at both N (+0.39 % at N = 100, +0.22 % at 200, measured at 7788a25) and the error roughly halves
+    as N doubles.  (On Isogai's case with euler2d it converges from below: the sign is the case's.)"""
     c = resolve_case("typical-section")
     flow = make_solver(c, "theodorsen")
     vf, _ = flow.reference_flutter(c, c.mach)
-    e = [abs(find_flutter(c, flow, "ca-rk", n).flutter_speed_index / vf - 1) for n in (100, 200)]
+    e = [find_flutter(c, flow, "ca-rk", n).flutter_speed_index / vf - 1 for n in (100, 200)]
+    assert e[0] > 0 and e[1] > 0
     assert 1.6 < e[0] / e[1] < 2.5
 
 

@@ -288,8 +288,9 @@ def test_without_an_exact_reference_a_scheme_unstable_at_every_n_is_never_stable
         assert own["status"] == "ok" and own["growth_rate"] > g + 0.15
 
 
-def test_hlm2_limit_matches_a_direct_scan(tmp_path):
-    """The bisected limit of HLM2 is where the verdict of single runs changes."""
+def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path):
+    """The bisection ends where the verdict changes: HLM2 passes at its limit and fails one below it
+    (a direct scan of every N is issue 19's spectral-radius check)."""
     plan = small_plan(schemes=["hlm2"], tables="stability")
     out = run_sweep(plan, ResultsStore(tmp_path), SerialExecutor())
     ss = out.analysis.stability["hlm2"]
