@@ -28,6 +28,7 @@ import ctypes
 import logging
 import multiprocessing
 import os
+import time
 from typing import Any, Callable
 
 from benchsuite.api import BenchsuiteError
@@ -80,8 +81,32 @@ def limit_blas_threads(n: int = 1) -> int:
     return count
 
 
-def _worker_init() -> None:
+def _worker_init(parent: tuple[int, str] | None = None) -> None:
+    """A pool worker's set-up: single-threaded BLAS, and a watcher that ends the worker once the
+    process that made the pool is gone (a killed sweep must not leave workers computing; with the
+    ``forkserver`` method a worker's parent is the fork server, so ``PR_SET_PDEATHSIG`` would not do)."""
     limit_blas_threads(1)
+    if parent is not None:
+        import threading
+
+        threading.Thread(target=_exit_when_gone, args=parent, name="benchsuite-parent-watch", daemon=True).start()
+
+
+def _start_time(pid: int) -> str | None:
+    """The start time of a process (``/proc/<pid>/stat`` field 22): a pid and its start time name one
+    process even after the pid is reused; ``None`` where it is gone (or no ``/proc``)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _exit_when_gone(pid: int, started: str | None, every_s: float = 1.0) -> None:
+    while True:
+        time.sleep(every_s)
+        if _start_time(pid) != started:
+            os._exit(1)
 
 
 class SerialExecutor(cf.Executor):
@@ -121,7 +146,9 @@ class ProcessExecutor(cf.Executor):
         self._pool = self._new_pool()
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.n_workers, mp_context=self._ctx, initializer=_worker_init)
+        me = os.getpid()
+        return cf.ProcessPoolExecutor(max_workers=self.n_workers, mp_context=self._ctx, initializer=_worker_init,
+                                      initargs=((me, _start_time(me)),))
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
         return self._pool.submit(fn, *args, **kwargs)

@@ -7,6 +7,7 @@ this is that one way, below the command line so that every layer may use it.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 from benchsuite.api import Case
@@ -43,6 +44,8 @@ def apply_overrides(case: Case, solver_cls, items: list[str]) -> tuple[Case, dic
                 top[bare] = int(value) if bare == "n_per_period" else float(value)
             except ValueError:
                 raise UsageError(f"--set {key}: expected a number, got {value!r}") from None
+            if not math.isfinite(top[bare]):
+                raise UsageError(f"--set {key}: must be a finite number, got {value!r}")
             if top[bare] <= 0 and bare != "mach":
                 raise UsageError(f"--set {key}: must be positive, got {value!r}")
         elif scope in ("", "structure") and bare in known_struct:
@@ -50,6 +53,8 @@ def apply_overrides(case: Case, solver_cls, items: list[str]) -> tuple[Case, dic
                 struct[bare] = float(value)
             except ValueError:
                 raise UsageError(f"--set {key}: expected a number, got {value!r}") from None
+            if not math.isfinite(struct[bare]):
+                raise UsageError(f"--set {key}: must be a finite number, got {value!r}")
         else:
             known = sorted({f"solver.{k}" for k in known_solver} | {f"case.{k}" for k in CASE_KEYS}
                            | {f"structure.{k}" for k in known_struct})

@@ -8,6 +8,7 @@ that one N means one time step for every scheme and every ``V*`` of a sweep.
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +22,32 @@ from benchsuite.plugins import Registry, default_registry
 from benchsuite.structure import Structure, initial_state, structure_from_case
 
 DIVERGENCE_FACTOR = 1.0e4
+#: A run may take at most this share of the machine's memory for its time history.
+MEMORY_SHARE = 0.5
+
+
+def history_bytes(n_steps: int, n_dof: int) -> int:
+    """Bytes of a run's time history: ``t``, ``E = [q, q']`` and ``F`` in float64 at every step, and
+    the response's copies of them (``q``, ``q'``, ``F`` slices): twice the arrays."""
+    return 2 * 8 * (int(n_steps) + 1) * (1 + 3 * int(n_dof))
+
+
+def physical_memory() -> int | None:
+    """The machine's physical memory in bytes, where the OS tells."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_history_memory(n_steps: int, n_dof: int) -> None:
+    """A :class:`BenchsuiteError` with the estimate, before anything is allocated, where a run's time
+    history would take more than ``MEMORY_SHARE`` of the machine's memory."""
+    need, have = history_bytes(n_steps, n_dof), physical_memory()
+    if have is not None and need > MEMORY_SHARE * have:
+        raise BenchsuiteError(
+            f"a run of {n_steps} steps would need about {need / 2**30:.3g} GiB for its time history, more than "
+            f"{MEMORY_SHARE:.0%} of this machine's {have / 2**30:.3g} GiB: fewer --periods or a smaller --n-per-period")
 
 
 def resolve_case(case: Case | str | Path, registry: Registry | None = None) -> Case:
@@ -192,14 +219,15 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     vstar = case.vstar if vstar is None else float(vstar)
     periods = case.periods if periods is None else float(periods)
     n_per_period = int(n_per_period)
-    if vstar <= 0 or periods <= 0:
-        raise BenchsuiteError(f"V* and periods must be positive (got V* = {vstar}, periods = {periods})")
+    if not (vstar > 0 and periods > 0 and math.isfinite(vstar) and math.isfinite(periods)):
+        raise BenchsuiteError(f"V* and periods must be positive and finite (got V* = {vstar}, periods = {periods})")
     if n_per_period < scheme_cls.min_steps_per_period:
         raise BenchsuiteError(
             f"N = {n_per_period} is below scheme {scheme_cls.name!r}'s minimum of {scheme_cls.min_steps_per_period} steps per period"
         )
-    flow = make_solver(case, solver, solver_settings, registry)
     structure = structure_from_case(case)
+    check_history_memory(int(round(periods * n_per_period)), structure.n_dof)
+    flow = make_solver(case, solver, solver_settings, registry)
     cq0, cqd0 = initial_state(case)
     q0 = cq0 if q0 is None else np.asarray(q0, float)
     qdot0 = cqd0 if qdot0 is None else np.asarray(qdot0, float)

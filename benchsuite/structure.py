@@ -130,6 +130,10 @@ def structure_from_case(case: Case) -> Structure:
     """Build the structure a case describes (``[structure]`` table of its TOML)."""
     s = dict(case.structure)
     kind = s.pop("kind", "typical-section")
+    for key, value in s.items():
+        values = value if isinstance(value, (list, tuple)) else [value]
+        if any(isinstance(v, float) and not np.isfinite(v) for v in values):
+            raise BenchsuiteError(f"case {case.name!r}: [structure] {key} = {value!r} is not a finite number")
     if kind == "typical-section":
         missing = [k for k in TYPICAL_SECTION_KEYS if k not in s]
         if missing:

@@ -23,6 +23,7 @@ Format (see ``cases/typical-section.toml``)::
 
 from __future__ import annotations
 
+import math
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -62,6 +63,8 @@ def load_case(path: str | Path) -> Case:
         if isinstance(value, bool) or not isinstance(value, kind):
             raise CaseFileError(f"{path}: key {key!r} should be {_kind_name(kind)}, got {value!r}")
     for key in ("mach", "vstar", "periods", "flutter_frequency", "n_per_period"):
+        if key in data and not math.isfinite(data[key]):
+            raise CaseFileError(f"{path}: key {key!r} must be a finite number, got {data[key]!r}")
         if key in data and (data[key] < 0 or (key != "mach" and data[key] == 0)):
             raise CaseFileError(f"{path}: key {key!r} must be positive, got {data[key]!r}")
     pert = data.get("perturbation", {})
