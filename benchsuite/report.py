@@ -25,8 +25,7 @@ import numpy as np
 from benchsuite.api import BenchsuiteError
 from benchsuite.convergence import difference_order  # noqa: F401 - re-exported
 from benchsuite.store import CorruptResult, Record, ResultsStore, atomic_write_bytes, atomic_write_text, git_commit, machine_info
-from benchsuite.sweep import (PARASITIC_BAND, Analysis, Planner, add_case_store_arguments, canonical_command,
-                              command_line, finest_roots, is_failed, root_status)
+from benchsuite.sweep import PARASITIC_BAND, Analysis, Planner, finest_roots, is_failed, root_status, unit_label
 
 REPORT_PERIODS = 20.0   # the paper's Table 2 times 20 flutter periods
 
@@ -46,7 +45,7 @@ class SweepData:
 
 def collect(analysis: Analysis, corrupt: list | None = None) -> SweepData:
     data = SweepData(analysis, list(corrupt or []))
-    data.missing = [_label(c) for c in analysis.needed]
+    data.missing = [unit_label(c) for c in analysis.needed]
     return data
 
 
@@ -71,13 +70,6 @@ def load(results: str | Path, case: str, solver: str, registry=None) -> SweepDat
             return None
 
     return collect(planner.analyse(lookup), corrupt)
-
-
-def _label(cfg: dict) -> str:
-    s = f"{cfg['kind']} {cfg['scheme']} N={cfg['n_per_period']}"
-    if cfg["kind"] == "stability":
-        s += f" V*={cfg['vstar']:.6g}"
-    return s
 
 
 # =================================================================================================
@@ -941,44 +933,3 @@ def as_json(data: SweepData) -> dict:
                       "observed_orders": t["orders"],
                       "difference_orders": {k: {"order": p, "extrapolated": v} for k, (p, v) in t["difference_orders"].items()},
                       "missing": data.missing, "corrupt": data.corrupt})
-
-
-# =================================================================================================
-# command line
-# =================================================================================================
-def add_cli(subparsers) -> None:
-    p = subparsers.add_parser("report", help="tables and figures of the latest sweep, from stored results",
-                              description=__doc__.split("\n\n")[0])
-    add_case_store_arguments(p)
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
-    p.set_defaults(func=cmd_report)
-
-
-def cmd_report(args) -> int:
-    import json
-
-    from benchsuite.cli import ExitCode
-    from benchsuite.config import setting
-    from benchsuite.plugins import default_registry
-    from benchsuite.simulate import resolve_case
-
-    reg = default_registry()
-    case = resolve_case(args.case or setting("case", None, "isogai-a"), reg)
-    solver = args.solver or case.default_solver
-    reg.solver(solver)
-    results = Path(setting("results", args.results, "results"))
-    reports = Path(setting("reports", args.reports, "reports"))
-    data = load(results, case.name, solver, reg)
-    files = write_reports(data, reports, command=command_line(canonical_command("report", args)))
-    if args.json:
-        print(json.dumps({**as_json(data), "reports": [str(f) for f in files]}, default=float))
-    else:
-        print_tables(data)
-    from rich.console import Console
-
-    err = Console(stderr=True, soft_wrap=True)
-    for c in data.corrupt:
-        err.print(f"[yellow]corrupt, not used:[/] {c}", highlight=False)
-    if not args.json:
-        err.print(f"reports: {files[0].parent}", highlight=False)
-    return ExitCode.FAILED if (data.missing or data.corrupt) else ExitCode.OK

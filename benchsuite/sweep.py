@@ -48,7 +48,6 @@ import json
 import logging
 import math
 import os
-import shlex
 import sys
 import threading
 import time
@@ -60,7 +59,7 @@ from typing import Any, Callable
 import numpy as np
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver
-from benchsuite.executors import EXECUTORS, limit_blas_threads, make_executor
+from benchsuite.executors import limit_blas_threads, make_executor
 from benchsuite.flutter import (DEFAULT_SEARCH, PARASITIC_BAND, PARASITIC_XTOL, flutter_search,  # noqa: F401
                                 growing_run, in_band, root_status, run_summary)
 from benchsuite.store import CorruptResult, Record, ResultsStore, config_key, provenance
@@ -821,14 +820,14 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             meta = {**provenance(), "executor": out.executor}
             known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
             out.computed += 1
-            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {_label(cfg)}: {_outcome_text(payload['result'])}")
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: {outcome_text(payload['result'])}")
         else:
             err = error or (payload.get("error") if isinstance(payload, dict) else repr(payload))
             detail = payload.get("traceback", "") if isinstance(payload, dict) else ""
             failures[key] = (cfg, err)
             known[key] = store.save(cfg, {"status": "failed", "error": err, "traceback": detail},
                                     None, {**provenance(), "executor": out.executor})
-            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {_label(cfg)}: failed: {err}")
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: failed: {err}")
 
     def broken_pool() -> None:
         """A worker died: every unit in flight is a suspect, to be rerun alone on a fresh pool."""
@@ -920,134 +919,15 @@ def write_manifest(store: ResultsStore, outcome: SweepOutcome, command: str) -> 
     })
 
 
-# =================================================================================================
-# command line
-# =================================================================================================
-def command_line(fallback: str) -> str:
-    """The command running, from ``sys.argv`` when that is the ``benchsuite`` command, else ``fallback``."""
-    prog = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path("")
-    if prog.name == "benchsuite" or (prog.name in ("__main__.py", "cli.py") and prog.parent.name == "benchsuite"):
-        return "benchsuite " + shlex.join(sys.argv[1:])
-    return fallback
-
-
-def canonical_command(name: str, args) -> str:
-    """``benchsuite <name>`` with the options that were given (for callers that are not the console script)."""
-    parts = ["benchsuite", name]
-    for k, v in sorted(vars(args).items()):
-        if k in ("func", "command", "verbose") or v in (None, False) or (isinstance(v, list) and not v):
-            continue
-        opt = "--" + k.replace("_", "-")
-        if v is True:
-            parts.append(opt)
-        elif isinstance(v, list):
-            for item in v:
-                parts += [opt, str(item)]
-        else:
-            parts += [opt, str(v)]
-    return shlex.join(parts)
-
-
-def add_case_store_arguments(p) -> None:
-    """``--case``, ``--solver``, ``--results`` and ``--reports``, shared by ``sweep`` and ``report``."""
-    p.add_argument("--case", help="registered case name or case TOML (default: isogai-a)")
-    p.add_argument("--solver", help="flow solver (default: the case's)")
-    p.add_argument("--results", default=None, help="results store (default: results/; the units go under "
-                   "<case>/<solver>/ in it)")
-    p.add_argument("--reports", default=None, help="reports directory (default: reports/; the files go under "
-                   "<case>/<solver>/ in it)")
-
-
-def add_cli(subparsers) -> None:
-    """``benchsuite sweep``: registered by :func:`benchsuite.cli.build_parser`."""
-    p = subparsers.add_parser("sweep", help="N sweep per scheme: convergence, stability limits and cost tables",
-                              description=__doc__.split("\n\n")[0])
-    add_case_store_arguments(p)
-    p.add_argument("--schemes", default=None, help="'all' (default) or a comma-separated list")
-    p.add_argument("--n-per-period", default=None, metavar="N,N,...",
-                   help=f"steps per flutter period (default: the paper's {','.join(map(str, PAPER_N))})")
-    p.add_argument("--tables", default=None, metavar="T,T", help=f"tables to compute (default: {','.join(TABLES)})")
-    p.add_argument("--periods", type=float, default=None, help="flutter periods of each run of a search (default: the case's)")
-    p.add_argument("--search-start", type=float, default=None, metavar="V*",
-                   help="where every flutter search starts (default: the case's reference V*_f for the solver)")
-    p.add_argument("--stability-periods", type=float, default=None, help=f"periods of a stability run (default {DEFAULT_STABILITY['periods']:g})")
-    p.add_argument("--stability-fraction", type=float, default=None, help=f"sub-critical V*/V_f (default {DEFAULT_STABILITY['fraction']:g})")
-    p.add_argument("--stability-tolerance", type=float, default=None,
-                   help=f"growth-rate tolerance, a fraction of the sub-critical damping (default {DEFAULT_STABILITY['tolerance']:g})")
-    p.add_argument("--executor", choices=EXECUTORS, default=None, help="where units run (default: process)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Dask scheduler (default: a local cluster)")
-    p.add_argument("--no-report", action="store_true", help="do not write the reports at the end")
-    p.add_argument("--force", action="store_true", help="recompute every unit, ignoring stored results")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
-    p.set_defaults(func=cmd_sweep)
-
-
-def _stability_overrides(args) -> dict:
-    out = {}
-    if args.stability_periods is not None:
-        out["periods"] = float(args.stability_periods)
-    if args.stability_fraction is not None:
-        out["fraction"] = float(args.stability_fraction)
-    if args.stability_tolerance is not None:
-        out["tolerance"] = float(args.stability_tolerance)
-    return out
-
-
-def cmd_sweep(args) -> int:
-    from benchsuite.cli import ExitCode, _setup
-    from benchsuite.config import setting
-    from benchsuite import report
-
-    case, solver_cls, solver_settings = _setup(args)
-    plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
-                     tables=args.tables, periods=args.periods, solver_settings=solver_settings,
-                     stability=_stability_overrides(args), search_start=args.search_start)
-    results = Path(setting("results", args.results, "results"))
-    reports = Path(setting("reports", args.reports, "reports"))
-    kind = setting("executor", args.executor, "dask" if args.scheduler else "process")
-    executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)
-    store = ResultsStore(results)
-    command = command_line(canonical_command("sweep", args))
-    err = _stderr()
-    try:
-        outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
-                            warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False))
-    except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
-        err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)
-        raise
-    executor.shutdown()
-    write_manifest(store, outcome, command)
-    data = report.collect(outcome.analysis)
-    files = [] if args.no_report else report.write_reports(data, reports, command=command)
-    summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "
-               f"{len(outcome.failures)} failed, in {outcome.wall_time_s:.1f} s on {outcome.executor}")
-    if args.json:
-        print(json.dumps({**report.as_json(data), "counts": {"total": outcome.total, "reused": outcome.reused,
-                          "computed": outcome.computed, "failed": len(outcome.failures)},
-                          "wall_time_s": outcome.wall_time_s, "reports": [str(f) for f in files],
-                          "failures": [{"unit": _label(c), "error": e} for c, e in outcome.failures.values()]},
-                         default=float))
-    else:
-        report.print_tables(data)
-    err.print(summary, highlight=False)
-    for cfg, e in outcome.failures.values():
-        err.print(f"[red]failed:[/] {_label(cfg)}: {e}", highlight=False)
-    if files and not args.json:
-        err.print(f"reports: {files[0].parent}", highlight=False)
-    return ExitCode.FAILED if outcome.failures else ExitCode.OK
-
-
-def _label(cfg: dict) -> str:
+def unit_label(cfg: dict) -> str:
+    """``stability hlm4 N=75 V*=0.7``: which unit a configuration is."""
     s = f"{cfg['kind']} {cfg['scheme']} N={cfg['n_per_period']}"
     if cfg["kind"] == "stability":
         s += f" V*={cfg['vstar']:.6g}"
     return s
 
 
-def _outcome_text(result: dict) -> str:
+def outcome_text(result: dict) -> str:
     """``ok V*_f = 0.8304 (5 runs, 312 s)``: a finished unit's result in a few words."""
     text = str(result.get("status", "?"))
     vf = result.get("flutter_speed_index")
@@ -1061,9 +941,3 @@ def _outcome_text(result: dict) -> str:
     if wall:
         extra.append(f"{wall:.3g} s")
     return text + (f" ({', '.join(extra)})" if extra else "")
-
-
-def _stderr():
-    from rich.console import Console
-
-    return Console(stderr=True, soft_wrap=True)

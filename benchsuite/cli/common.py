@@ -1,0 +1,150 @@
+"""What every command of the ``benchsuite`` command line shares: the parser class, the consoles, a lazy
+progress bar, positive-number option types, the common options, the summary table, the command that ran."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from benchsuite.api import Case
+from benchsuite.config import setting
+from benchsuite.errors import UsageError
+
+
+class Parser(argparse.ArgumentParser):
+    """An argparse parser whose own errors are a :class:`~benchsuite.errors.UsageError` (one line, exit 2)."""
+
+    def error(self, message):  # argparse's own errors: one line, exit 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def console(stderr: bool = False):
+    """A rich console on stdout (tables) or stderr (progress, warnings, errors) that wraps nothing."""
+    from rich.console import Console
+
+    return Console(stderr=stderr, soft_wrap=True)
+
+
+def registry():
+    """The default registry of schemes, flow solvers, cases and studies (imported when a command needs it)."""
+    from benchsuite.plugins import default_registry
+
+    return default_registry()
+
+
+def scheme_and_n(args, case: Case) -> tuple[str, int]:
+    """The scheme (flag > BENCHSUITE_SCHEME > default hlm4) and N (flag > the case's), checked."""
+    scheme = args.scheme or setting("scheme", None, "hlm4")
+    scheme_cls = registry().scheme(scheme)
+    n = args.n_per_period or case.n_per_period
+    if n < scheme_cls.min_steps_per_period:
+        raise UsageError(f"--n-per-period {n} is below scheme {scheme!r}'s minimum of {scheme_cls.min_steps_per_period}")
+    return scheme, n
+
+
+class LazyProgress:
+    """A rich progress bar on stderr that appears only for work longer than a second."""
+
+    def __init__(self, description: str, enabled: bool = True):
+        self.description, self.enabled = description, enabled
+        self.t0 = time.perf_counter()
+        self.progress = None
+        self.task = None
+
+    def __call__(self, done: float, total: float) -> None:
+        if not self.enabled:
+            return
+        if self.progress is None:
+            if time.perf_counter() - self.t0 < 1.0:
+                return
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            self.progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f}/{task.total:.0f}"),
+                                     TimeElapsedColumn(), TimeRemainingColumn(), console=console(stderr=True), transient=True)
+            self.progress.start()
+            self.task = self.progress.add_task(self.description, total=total)
+        self.progress.update(self.task, completed=done, total=total)
+
+    def close(self):
+        if self.progress is not None:
+            self.progress.stop()
+
+
+def positive(kind: Callable, name: str):
+    """An argparse ``type`` that converts with ``kind`` and accepts finite positive values only."""
+    def conv(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (v > 0) or (isinstance(v, float) and not math.isfinite(v)):
+            raise argparse.ArgumentTypeError(f"{name} must be positive, got {text!r}")
+        return v
+
+    return conv
+
+
+def add_common(p: argparse.ArgumentParser, scheme: bool = True) -> None:
+    """The options of ``run`` and ``flutter``: case, solver, scheme, N, periods, ``--set`` and ``--json``."""
+    p.add_argument("--case", help="registered case name or path of a case TOML (default: isogai-a)")
+    p.add_argument("--solver", help="flow solver (default: the case's)")
+    if scheme:
+        p.add_argument("--scheme", default=None, help="coupling scheme (default: hlm4)")
+    p.add_argument("--n-per-period", type=positive(int, "--n-per-period"), help="steps per flutter period N (default: the case's)")
+    p.add_argument("--periods", type=positive(float, "--periods"), help="flutter periods to simulate (default: the case's)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+
+
+def print_summary(title: str, summary: dict) -> None:
+    """A two-column table of quantities and values on stdout (floats to six digits)."""
+    from rich.table import Table
+
+    t = Table(title=title, show_header=True)
+    t.add_column("quantity")
+    t.add_column("value")
+    for k, v in summary.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        t.add_row(k, str(v))
+    console().print(t)
+
+
+def command_line(fallback: str) -> str:
+    """The command running, from ``sys.argv`` when that is the ``benchsuite`` command, else ``fallback``."""
+    prog = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path("")
+    if prog.name == "benchsuite" or (prog.name == "__main__.py" and prog.parent.name == "cli" and prog.parent.parent.name == "benchsuite"):
+        return "benchsuite " + shlex.join(sys.argv[1:])
+    return fallback
+
+
+def canonical_command(name: str, args) -> str:
+    """``benchsuite <name>`` with the options that were given (for callers that are not the console script)."""
+    parts = ["benchsuite", name]
+    for k, v in sorted(vars(args).items()):
+        if k in ("func", "command", "verbose") or v in (None, False) or (isinstance(v, list) and not v):
+            continue
+        opt = "--" + k.replace("_", "-")
+        if v is True:
+            parts.append(opt)
+        elif isinstance(v, list):
+            for item in v:
+                parts += [opt, str(item)]
+        else:
+            parts += [opt, str(v)]
+    return shlex.join(parts)
+
+
+def add_case_store_arguments(p) -> None:
+    """``--case``, ``--solver``, ``--results`` and ``--reports``, shared by ``sweep`` and ``report``."""
+    p.add_argument("--case", help="registered case name or case TOML (default: isogai-a)")
+    p.add_argument("--solver", help="flow solver (default: the case's)")
+    p.add_argument("--results", default=None, help="results store (default: results/; the units go under "
+                   "<case>/<solver>/ in it)")
+    p.add_argument("--reports", default=None, help="reports directory (default: reports/; the files go under "
+                   "<case>/<solver>/ in it)")

@@ -1,0 +1,93 @@
+"""``benchsuite sweep``: run (or resume) an N sweep, store its units, print its tables and write its reports."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from benchsuite import report, sweep
+from benchsuite.cli.common import add_case_store_arguments, canonical_command, command_line, console
+from benchsuite.config import setting
+from benchsuite.errors import ExitCode
+from benchsuite.executors import EXECUTORS, make_executor
+from benchsuite.overrides import setup_from_args
+from benchsuite.store import ResultsStore
+from benchsuite.sweep import DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
+
+
+def add_cli(subparsers) -> None:
+    """Register ``sweep`` on the top-level parser's subparsers (its description: :mod:`benchsuite.sweep`'s first paragraph)."""
+    p = subparsers.add_parser("sweep", help="N sweep per scheme: convergence, stability limits and cost tables",
+                              description=sweep.__doc__.split("\n\n")[0])
+    add_case_store_arguments(p)
+    p.add_argument("--schemes", default=None, help="'all' (default) or a comma-separated list")
+    p.add_argument("--n-per-period", default=None, metavar="N,N,...",
+                   help=f"steps per flutter period (default: the paper's {','.join(map(str, PAPER_N))})")
+    p.add_argument("--tables", default=None, metavar="T,T", help=f"tables to compute (default: {','.join(TABLES)})")
+    p.add_argument("--periods", type=float, default=None, help="flutter periods of each run of a search (default: the case's)")
+    p.add_argument("--search-start", type=float, default=None, metavar="V*",
+                   help="where every flutter search starts (default: the case's reference V*_f for the solver)")
+    p.add_argument("--stability-periods", type=float, default=None, help=f"periods of a stability run (default {DEFAULT_STABILITY['periods']:g})")
+    p.add_argument("--stability-fraction", type=float, default=None, help=f"sub-critical V*/V_f (default {DEFAULT_STABILITY['fraction']:g})")
+    p.add_argument("--stability-tolerance", type=float, default=None,
+                   help=f"growth-rate tolerance, a fraction of the sub-critical damping (default {DEFAULT_STABILITY['tolerance']:g})")
+    p.add_argument("--executor", choices=EXECUTORS, default=None, help="where units run (default: process)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Dask scheduler (default: a local cluster)")
+    p.add_argument("--no-report", action="store_true", help="do not write the reports at the end")
+    p.add_argument("--force", action="store_true", help="recompute every unit, ignoring stored results")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
+    p.set_defaults(func=cmd_sweep)
+
+
+def _stability_overrides(args) -> dict:
+    out = {}
+    if args.stability_periods is not None:
+        out["periods"] = float(args.stability_periods)
+    if args.stability_fraction is not None:
+        out["fraction"] = float(args.stability_fraction)
+    if args.stability_tolerance is not None:
+        out["tolerance"] = float(args.stability_tolerance)
+    return out
+
+
+def cmd_sweep(args) -> int:
+    case, solver_cls, solver_settings = setup_from_args(args)
+    plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
+                     tables=args.tables, periods=args.periods, solver_settings=solver_settings,
+                     stability=_stability_overrides(args), search_start=args.search_start)
+    results = Path(setting("results", args.results, "results"))
+    reports = Path(setting("reports", args.reports, "reports"))
+    kind = setting("executor", args.executor, "dask" if args.scheduler else "process")
+    executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)
+    store = ResultsStore(results)
+    command = command_line(canonical_command("sweep", args))
+    err = console(stderr=True)
+    try:
+        outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
+                            warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False))
+    except KeyboardInterrupt:
+        executor.shutdown(wait=False, cancel_futures=True)
+        err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)
+        raise
+    executor.shutdown()
+    write_manifest(store, outcome, command)
+    data = report.collect(outcome.analysis)
+    files = [] if args.no_report else report.write_reports(data, reports, command=command)
+    summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "
+               f"{len(outcome.failures)} failed, in {outcome.wall_time_s:.1f} s on {outcome.executor}")
+    if args.json:
+        print(json.dumps({**report.as_json(data), "counts": {"total": outcome.total, "reused": outcome.reused,
+                          "computed": outcome.computed, "failed": len(outcome.failures)},
+                          "wall_time_s": outcome.wall_time_s, "reports": [str(f) for f in files],
+                          "failures": [{"unit": unit_label(c), "error": e} for c, e in outcome.failures.values()]},
+                         default=float))
+    else:
+        report.print_tables(data)
+    err.print(summary, highlight=False)
+    for cfg, e in outcome.failures.values():
+        err.print(f"[red]failed:[/] {unit_label(cfg)}: {e}", highlight=False)
+    if files and not args.json:
+        err.print(f"reports: {files[0].parent}", highlight=False)
+    return ExitCode.FAILED if outcome.failures else ExitCode.OK
