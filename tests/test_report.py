@@ -5,6 +5,7 @@ import json
 import pytest
 
 from benchsuite import flutter, report, sweep
+from benchsuite.sweep import execution
 from benchsuite.cli import main
 from benchsuite.executors import SerialExecutor
 from benchsuite.simulate import resolve_case
@@ -27,7 +28,7 @@ def _no_compute(monkeypatch):
     def refuse(*a, **k):
         raise AssertionError("a report must not compute")
 
-    monkeypatch.setattr(sweep, "execute_unit", refuse)
+    monkeypatch.setattr(execution, "execute_unit", refuse)   # where run_sweep looks it up
     monkeypatch.setattr(flutter, "flutter_search", refuse)
     monkeypatch.setattr(flutter, "simulate", refuse)
 
@@ -57,6 +58,18 @@ def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):
     limits = {s: ss.scan.limit for s, ss in out.analysis.stability.items()}
     assert dict(zip(stab["scheme"], stab["stability_limit"])) == limits
     assert "flutter speed index" in capsys.readouterr().out
+
+
+def test_the_no_compute_guard_is_where_the_sweep_looks(tmp_path, monkeypatch):
+    """The guard above patches the name the sweep calls: a sweep under it computes nothing.  Stability
+    units only (theodorsen's exact reference needs no flutter search), so that the patched
+    ``flutter.simulate`` cannot be what stops it."""
+    _no_compute(monkeypatch)
+    plan = sweep.make_plan(resolve_case(CASE), "theodorsen", ["hlm2"], [20], tables="stability",
+                           stability={"periods": 4.0})
+    out = sweep.run_sweep(plan, ResultsStore(tmp_path / "results"), SerialExecutor())
+    assert out.computed == 0 and out.failures
+    assert all("a report must not compute" in err for _, err in out.failures.values())
 
 
 def test_published_limits_are_printed_beside_the_measured_ones(stored, tmp_path):

@@ -1,0 +1,270 @@
+"""The sweep itself: a scheduling loop that runs (or reuses) the units a plan needs on an executor.
+
+:func:`run_sweep` asks the :class:`~benchsuite.sweep.planner.Planner` for the units needed, submits
+them cheapest-last, stores each as it finishes, survives failing runs and dying workers, and
+returns a :class:`SweepOutcome`; :func:`write_manifest` records the sweep (``sweep.json``) that a
+report replays.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from concurrent.futures.process import BrokenProcessPool
+import heapq
+import itertools
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from benchsuite.api import BenchsuiteError
+from benchsuite.executors import limit_blas_threads, make_executor
+from benchsuite.store import CorruptResult, ResultsStore, provenance
+from benchsuite.sweep.planner import Analysis, Planner
+from benchsuite.sweep.units import execute_unit, outcome_text, unit_label
+
+
+@dataclass
+class SweepOutcome:
+    plan: dict
+    analysis: Analysis
+    known: dict                      # key -> Record | FAILED
+    failures: dict                   # key -> (config, error)
+    reused: int = 0
+    computed: int = 0
+    corrupt: list = field(default_factory=list)
+    wall_time_s: float = 0.0
+    executor: str = ""
+
+    @property
+    def total(self) -> int:
+        return self.reused + self.computed + len(self.failures)
+
+
+class _Progress:
+    """Rich progress on stderr: units done, reused, failed, and an ETA over the units computed.
+
+    Where stderr is not a terminal (a log file, CI, ``nohup``), one plain line per finished unit
+    instead, so that a sweep of hours shows where it is."""
+
+    def __init__(self, enabled: bool, title: str) -> None:
+        self.bar = None
+        self.lines = False
+        if enabled:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            con = Console(stderr=True)
+            if not con.is_terminal:
+                self.lines = True
+                return
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(bar_width=24),
+                                TextColumn("{task.fields[done]}/{task.fields[known]} done · {task.fields[reused]} reused · "
+                                           "{task.fields[failed]} failed"),
+                                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=con, transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task(title, total=1, done=0, known=0, reused=0, failed=0)
+
+    def update(self, *, done: int, known: int, reused: int, failed: int, work_done: float, work_total: float) -> None:
+        if self.bar is not None:
+            self.bar.update(self.task, completed=work_done, total=max(work_total, 1e-9), done=done, known=known,
+                            reused=reused, failed=failed)
+
+    def unit(self, text: str) -> None:
+        """A finished unit's line (where there is no bar)."""
+        if self.lines:
+            print(f"{time.strftime('%H:%M:%S')} {text}", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _unit_cost(config: dict, registry) -> float:
+    """A rough cost estimate (steps times fluid solves a step; a search takes about four runs)."""
+    try:
+        fs = registry.scheme(config["scheme"]).fluid_solves_per_step or 1
+    except BenchsuiteError:
+        fs = 1
+    steps = config["n_per_period"] * config["periods"]
+    return steps * (1.0 + 0.3 * (fs - 1)) * (4.0 if config["kind"] == "flutter" else 1.0)
+
+
+def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
+              registry=None, progress: bool = False, warn: Callable[[str], None] | None = None) -> SweepOutcome:
+    """Run (or reuse) every unit a plan needs; store each as it finishes.
+
+    Units already stored are reused (unless ``force``); a corrupt record is reported through ``warn``
+    and recomputed.  A unit that raises, or whose worker dies, is recorded as failed (its record
+    holds the error) and the sweep goes on.  Interrupting (``KeyboardInterrupt``) keeps what is
+    stored; a later call resumes from it.
+    """
+    from benchsuite.plugins import default_registry
+
+    registry = registry or default_registry()
+    warn = warn or (lambda msg: print(f"warning: {msg}", file=sys.stderr))
+    own_executor = executor is None
+    executor = executor or make_executor("serial")
+    if getattr(executor, "kind", "") == "serial":
+        limit_blas_threads(1)
+    planner = Planner(plan, registry)
+    known: dict[str, Any] = {}
+    failures: dict[str, tuple[dict, str]] = {}
+    out = SweepOutcome(plan=plan, analysis=Analysis(plan=plan), known=known, failures=failures,
+                       executor=getattr(executor, "describe", lambda: type(executor).__name__)())
+    t_start = time.perf_counter()
+    store.save_manifest(plan["case"]["name"], plan["solver"]["name"],
+                        {"plan": plan, "status": "running", "provenance": provenance()})
+
+    queue: list = []                 # (priority, seq, key)
+    configs: dict[str, dict] = {}
+    queued: set[str] = set()
+    in_flight: dict[cf.Future, str] = {}
+    suspects: list[str] = []         # units in flight when a worker died: rerun one at a time
+    breaks: dict[str, int] = {}
+    seq = itertools.count()
+    work = {"done": 0.0, "total": 0.0}
+    bar = _Progress(progress, f"sweep {plan['case']['name']}/{plan['solver']['name']}")
+
+    def lookup(cfg: dict) -> Any:
+        key = planner.key_of(cfg)
+        if key in known:
+            return known[key]
+        if key in queued:
+            return None
+        if not force:
+            try:
+                rec = store.load(cfg)
+            except CorruptResult as exc:
+                out.corrupt.append(str(exc))
+                warn(f"{exc}; recomputing")
+                rec = None
+            if rec is not None and rec.status != "failed":
+                known[key] = rec
+                out.reused += 1
+                return rec
+        return None
+
+    def enqueue(cfg: dict) -> None:
+        key = planner.key_of(cfg)
+        if key in queued or key in known:
+            return
+        queued.add(key)
+        configs[key] = cfg
+        cost = _unit_cost(cfg, registry)
+        work["total"] += cost
+        prio = (0 if cfg["kind"] == "stability" else 1, -cost)
+        heapq.heappush(queue, (prio, next(seq), key))
+
+    said: set[str] = set()
+
+    def finish(key: str, payload: Any, error: str | None = None) -> None:
+        cfg = configs[key]
+        for msg in (payload.get("warnings", []) if isinstance(payload, dict) else []):
+            if msg not in said:
+                said.add(msg)
+                warn(msg)
+        queued.discard(key)
+        work["done"] += _unit_cost(cfg, registry)
+        if error is None and isinstance(payload, dict) and not payload.get("failed"):
+            meta = {**provenance(), "executor": out.executor}
+            known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
+            out.computed += 1
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: {outcome_text(payload['result'])}")
+        else:
+            err = error or (payload.get("error") if isinstance(payload, dict) else repr(payload))
+            detail = payload.get("traceback", "") if isinstance(payload, dict) else ""
+            failures[key] = (cfg, err)
+            known[key] = store.save(cfg, {"status": "failed", "error": err, "traceback": detail},
+                                    None, {**provenance(), "executor": out.executor})
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: failed: {err}")
+
+    def broken_pool() -> None:
+        """A worker died: every unit in flight is a suspect, to be rerun alone on a fresh pool."""
+        for fut, k in list(in_flight.items()):
+            in_flight.pop(fut)
+            breaks[k] = breaks.get(k, 0) + 1
+            if breaks[k] >= 2:
+                finish(k, None, "worker process died while running this unit")
+            else:
+                suspects.append(k)
+        executor.restart()
+
+    def submit(key: str) -> None:
+        fn = execute_unit
+        if getattr(executor, "kind", "") == "serial" and registry is not default_registry():
+            import functools
+
+            fn = functools.partial(execute_unit, registry=registry)
+        try:
+            fut = executor.submit(fn, configs[key])
+        except BrokenProcessPool:           # it broke between two submissions
+            broken_pool()
+            fut = executor.submit(fn, configs[key])
+        in_flight[fut] = key
+
+    def refresh() -> None:
+        bar.update(done=len(known), known=len(known) + len(queued), reused=out.reused, failed=len(failures),
+                   work_done=work["done"], work_total=work["total"])
+
+    try:
+        while True:
+            an = planner.analyse(lookup)
+            for cfg in an.needed:
+                enqueue(cfg)
+            out.analysis = an
+            refresh()
+            if not queue and not in_flight and not suspects:
+                break
+            capacity = 1 if suspects else max(1, int(getattr(executor, "n_workers", 1)))
+            while len(in_flight) < capacity:
+                if suspects:
+                    if in_flight:
+                        break
+                    submit(suspects.pop(0))
+                    break
+                if not queue:
+                    break
+                _, _, key = heapq.heappop(queue)
+                submit(key)
+            if not in_flight:
+                continue
+            done, _ = cf.wait(list(in_flight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
+            broken = False
+            for fut in done:
+                try:
+                    payload = fut.result()
+                except BrokenProcessPool:
+                    broken = True                       # handled below, with the rest of the pool's futures
+                    continue
+                except Exception as exc:  # noqa: BLE001 - e.g. dask's KilledWorker
+                    finish(in_flight.pop(fut), None, f"{type(exc).__name__}: {exc}")
+                    continue
+                finish(in_flight.pop(fut), payload)
+            if broken:
+                broken_pool()
+    except KeyboardInterrupt:
+        for fut in in_flight:
+            fut.cancel()
+        raise
+    finally:
+        bar.close()
+        if own_executor:
+            executor.shutdown()
+    out.wall_time_s = time.perf_counter() - t_start
+    return out
+
+
+def write_manifest(store: ResultsStore, outcome: SweepOutcome, command: str) -> Path:
+    an = outcome.analysis
+    plan = outcome.plan
+    return store.save_manifest(plan["case"]["name"], plan["solver"]["name"], {
+        "plan": plan, "status": "complete" if an.complete and not outcome.failures else "incomplete",
+        "command": command, "provenance": provenance(), "executor": outcome.executor,
+        "reference": an.reference, "wall_time_s": outcome.wall_time_s,
+        "counts": {"total": outcome.total, "reused": outcome.reused, "computed": outcome.computed,
+                   "failed": len(outcome.failures), "corrupt": len(outcome.corrupt)},
+        "stability_limits": {s: {"limit": ss.scan.limit, "below": ss.scan.below, "status": ss.status}
+                             for s, ss in an.stability.items()},
+    })
