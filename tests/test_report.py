@@ -5,6 +5,7 @@ import json
 import pytest
 
 from benchsuite import flutter, report, sweep
+from benchsuite.report import estimates, figures
 from benchsuite.sweep import execution
 from benchsuite.cli import main
 from benchsuite.executors import SerialExecutor
@@ -159,10 +160,10 @@ def test_observed_order_uses_the_fine_end_of_one_sign():
 def test_symlog_ticks_leave_the_linear_band_to_zero():
     """A diverged run's symmetric-log axis: 0 and whole decades beyond the linear band, so that the
     labels of the decades inside the band (which crowded 0 in the stability figure) are gone."""
-    ticks = report._symlog_ticks(5e-3, 0.12)
+    ticks = figures._symlog_ticks(5e-3, 0.12)
     assert ticks == [-0.1, -0.01, 0.0, 0.01, 0.1]
-    assert report._symlog_ticks(0.5, 0.6) == [-0.5, 0.0, 0.5]  # no decade beyond the band
-    many = report._symlog_ticks(1e-6, 1e20)
+    assert figures._symlog_ticks(0.5, 0.6) == [-0.5, 0.0, 0.5]  # no decade beyond the band
+    many = figures._symlog_ticks(1e-6, 1e20)
     assert len(many) <= 11 and 0.0 in many and all(abs(t) >= 1e-5 for t in many if t)
 
 
@@ -218,20 +219,20 @@ def test_the_own_converged_value_is_the_median_of_the_most_certain_estimates(sto
     root, out = stored
     an = out.analysis
     data = report.collect(dataclasses.replace(an, reference={**an.reference, "kind": "case"}))
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: {
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {
         "a": (2.40, 1e-3, "extrapolated"), "b": (2.42, 5e-3, "finest"), "c": (9.0, 2e-2, "finest")})
     own, who, how = report.self_converged(data)
     assert (own, who, how) == (pytest.approx(2.41), ["a", "b"], "estimates")
     alone = {"a": (2.40, 1e-6, "finest"), "b": (2.42, 5e-3, "finest"), "c": (9.0, 2e-2, "finest")}
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: alone)
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: alone)
     assert report.self_converged(data) == (pytest.approx(2.41), ["a", "b"], "estimates")   # two, not a alone
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: {"a": alone["a"]})
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {"a": alone["a"]})
     assert report.self_converged(data) == (None, [], "")                                   # nothing to set it by
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: {"a": (2.40, 1e-6, "extrapolated")})
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {"a": (2.40, 1e-6, "extrapolated")})
     assert report.self_converged(data)[:2] == (pytest.approx(2.40), ["a"])                 # an extrapolation may
     # the own value's uncertainty: the largest of its estimates', relative, floored at the search's resolution
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: {
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {
         "a": (2.40, 1e-3, "extrapolated"), "b": (2.42, 5e-3, "finest"), "c": (9.0, 2e-2, "finest")})
     assert report.own_uncertainty(data, []) == pytest.approx(5e-3 / 2.41)
-    monkeypatch.setattr(report, "converged_estimates", lambda rows, xtol: {"a": (2.40, 0.0, "extrapolated")})
+    monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {"a": (2.40, 0.0, "extrapolated")})
     assert report.own_uncertainty(data, []) == pytest.approx(report.resolution(data.plan["search"]["xtol"]))

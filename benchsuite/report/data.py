@@ -1,0 +1,63 @@
+"""A sweep's data for its report: the planner's analysis replayed from the store, never recomputed."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from benchsuite.api import BenchsuiteError
+from benchsuite.store import CorruptResult, Record, ResultsStore
+from benchsuite.sweep import Analysis, Planner, is_failed, unit_label
+
+
+@dataclass
+class SweepData:
+    """A sweep's analysis and where its records came from."""
+
+    analysis: Analysis
+    corrupt: list = field(default_factory=list)
+    missing: list = field(default_factory=list)
+
+    @property
+    def plan(self) -> dict:
+        return self.analysis.plan
+
+
+def collect(analysis: Analysis, corrupt: list | None = None) -> SweepData:
+    data = SweepData(analysis, list(corrupt or []))
+    data.missing = [unit_label(c) for c in analysis.needed]
+    return data
+
+
+def load(results: str | Path, case: str, solver: str, registry=None) -> SweepData:
+    """The latest sweep of ``case`` with ``solver`` stored under ``results``; replayed, never recomputed."""
+    store = ResultsStore(results)
+    try:
+        manifest = store.load_manifest(case, solver)
+    except CorruptResult as exc:
+        raise BenchsuiteError(str(exc)) from None
+    if manifest is None:
+        raise BenchsuiteError(f"no sweep of case {case!r} with solver {solver!r} under {store.root}/: "
+                              f"run `benchsuite sweep --case {case} --solver {solver}` first")
+    planner = Planner(manifest["plan"], registry)
+    corrupt: list[str] = []
+
+    def lookup(cfg: dict) -> Any:
+        try:
+            return store.load(cfg)
+        except CorruptResult as exc:
+            corrupt.append(str(exc))
+            return None
+
+    return collect(planner.analyse(lookup), corrupt)
+
+
+def ok_record(rec: Any) -> Record | None:
+    """``rec`` where it is a stored record of a unit that ran, else ``None`` (missing or failed)."""
+    return rec if isinstance(rec, Record) and not is_failed(rec) else None
+
+
+def stability_limits(data: SweepData) -> dict[str, int | None]:
+    """Each scheme's smallest stable N, for the schemes whose scan is done (``None``: stable at no N tried)."""
+    return {s: ss.scan.limit for s, ss in data.analysis.stability.items() if ss.status == "done"}

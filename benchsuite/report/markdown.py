@@ -1,0 +1,235 @@
+"""``report.md`` and the CSV tables of a sweep: the header (command, date, commit, machine), the
+stability criterion in words, the tables; :func:`write_reports` writes them with the figures."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchsuite.report.data import SweepData
+from benchsuite.report.estimates import CERTAINTY_WINDOW, EXTRAPOLATION_ORDERS, converged_estimates, growth_slope, resolution
+from benchsuite.report.figures import draw_figures
+from benchsuite.report.rows import REPORT_PERIODS
+from benchsuite.report.tables import (all_tables, convergence_cell, error_cell, fmt, limit_text, markdown_table,
+                                      published_limits, wide)
+from benchsuite.store import Record, atomic_write_text, git_commit, machine_info
+from benchsuite.sweep import PARASITIC_BAND, Analysis
+
+
+def _speed_equivalent(plan: dict, an: Analysis) -> str:
+    st = plan["stability"]
+    slope, vref = growth_slope(an), an.reference.get("vstar")
+    conds = an.conditions
+    convs = [ss.conv.get(conds[0][0]) for ss in an.stability.values() if conds and ss.conv.get(conds[0][0])]
+    if not (slope and vref and convs and slope > 0):
+        return ""
+    s = abs(convs[0][0])
+    return (f"Near V_f the growth rate rises by dσ/dV\\* ≈ {slope:.3g} (from the finest-N flutter searches), so the "
+            f"growing-side tolerance at V_f, {st['tolerance'] * s:.3g}, is a flutter speed about "
+            f"{100 * st['tolerance'] * s / (slope * vref):.2g} % below V_f. ")
+
+
+def criterion_text(plan: dict, an: Analysis) -> str:
+    st = plan["stability"]
+    ref = an.reference
+    conv_src = {"exact": "exact, the least-damped oscillatory eigenvalue of the flow solver's coupled linear system "
+                         "(`monolithic_matrix`)",
+                "finest": (f"the median identified growth rate and frequency of the runs at N = {plan['n_per_period'][-1]} "
+                           f"that stay bounded and turn at {PARASITIC_BAND[0]:g}–{PARASITIC_BAND[1]:g} × ω_f, over the schemes "
+                           + "; ".join(f"{label}: {', '.join(names) or 'none'}" for label, names in an.conv_schemes.items()))
+                }.get(an.conv_source, "—")
+    return (
+        f"A scheme is stable at N when its runs at **V\\* = {st['fraction']:g} V_f** (sub-critical) and at **V\\* = V_f** "
+        f"(the flutter point), each {st['periods']:g} flutter periods long from the case's perturbation, both "
+        f"(1) stay bounded (no divergence: max|E| < {plan['divergence_factor']:g} × its initial value) and "
+        f"(2) agree in growth rate with the converged response: the identified (matrix-pencil) growth rate σ "
+        f"lies within σ_c − {st['damping_tolerance']:g} s ≤ σ ≤ σ_c + {st['tolerance']:g} s, s = |σ_c({st['fraction']:g} V_f)| "
+        f"(growth beyond the converged response is instability; extra numerical damping is an error of accuracy, "
+        f"tolerated up to {1 + st['damping_tolerance']:g} × the converged damping). "
+        f"V_f = {fmt(ref.get('vstar'), '.6g')} ({ref.get('source', '—')}); σ_c: {conv_src}. "
+        + _speed_equivalent(plan, an) +
+        f"The limit is the smallest N that passes: N is scanned up a ×{st['grid_ratio']:g} grid from the scheme's "
+        f"minimum (at least 4) to the finest N of the sweep, a pass counts once the next grid point passes too, "
+        f"and the limit is bisected between the last failing N and that grid point (this assumes that stability, "
+        f"once reached, persists at larger N; that is checked at the grid points only)."
+    )
+
+
+def _csv(path: Path, rows: list[dict]) -> Path:
+    import pandas as pd
+
+    atomic_write_text(path, pd.DataFrame(rows).to_csv(index=False))
+    return path
+
+
+def _header(data: SweepData, command: str) -> list[str]:
+    plan = data.plan
+    mi = machine_info()
+    metas = []
+    for (cfg, rec) in data.analysis.flutter.values():
+        if isinstance(rec, Record):
+            metas.append(rec.meta)
+    for ss in data.analysis.stability.values():
+        for _, entries, _ in ss.trail:
+            metas += [e[3].meta for e in entries if isinstance(e[3], Record)]
+    commits = sorted({m.get("commit", "unknown") for m in metas})
+    versions = sorted({m.get("version", "unknown") for m in metas})
+    hosts = sorted({f"{m.get('hostname', '?')} ({m.get('cores', '?')} cores, {m.get('cpu_model', '?')})" for m in metas})
+    return [
+        f"# Sweep report: `{plan['case']['name']}` with flow solver `{plan['solver']['name']}`",
+        "",
+        f"- Produced by: `{command}`",
+        f"- Date: {time.strftime('%Y-%m-%d %H:%M:%S %Z')}",
+        f"- Git commit: `{git_commit()}`",
+        f"- Machine: {mi['hostname']}, {mi['cores']} cores, {mi['cpu_model']} (Python {mi['python']}, numpy {mi['numpy']})",
+        f"- Results: {len(metas)} stored units, computed by benchsuite {', '.join(versions) or '—'} at commit(s) "
+        f"{', '.join(f'`{c}`' for c in commits) or '—'} on {'; '.join(hosts) or '—'}",
+        f"- Plan: schemes {', '.join(plan['schemes'])}; N = {', '.join(map(str, plan['n_per_period']))}; "
+        + _plan_runs(data) + f"solver settings {plan['solver']['settings']}; "
+        f"dt = T_f / N with ω_f = {data.analysis.omega_ref:.6g}",
+        "",
+    ]
+
+
+def _plan_runs(data: SweepData) -> str:
+    """What the header says of the runs: the flutter searches' and the stability runs' lengths (where planned)."""
+    plan = data.plan
+    searches = any(t in plan["tables"] for t in ("convergence", "cost")) or not data.analysis.reference
+    out = ""
+    if searches:
+        out += (f"flutter searches of {plan['periods']:g}-period runs from V\\* = {data.analysis.vstar0:.6g} "
+                f"(relative first step {plan['search']['step']:g}, tolerance {plan['search']['xtol']:g}); ")
+    if "stability" in plan["tables"]:
+        out += f"stability runs of {plan['stability']['periods']:g} periods; "
+    return out
+
+
+def write_reports(data: SweepData, reports_root: str | Path, command: str | None = None) -> list[Path]:
+    """Write ``report.md``, the CSV tables and the figures under ``reports_root/<case>/<solver>/``."""
+    plan = data.plan
+    out = Path(reports_root) / plan["case"]["name"] / plan["solver"]["name"]
+    out.mkdir(parents=True, exist_ok=True)
+    command = command or "benchsuite report"
+    t = all_tables(data)
+    an = data.analysis
+    files: list[Path] = []
+    md = _header(data, command)
+    if data.missing or data.corrupt:
+        md += ["> **Incomplete:** " + f"{len(data.missing)} units missing, {len(data.corrupt)} corrupt "
+               "(rerun `benchsuite sweep` with the same options to complete).", ""]
+    schemes, ns = plan["schemes"], plan["n_per_period"]
+    if "convergence" in plan["tables"]:
+        ref = an.reference
+        md += ["## Convergence of the flutter speed index (the paper's Table 1)", "",
+               f"Flutter speed index V\\*_f per scheme and N (steps per flutter period). `unstable`: the response grows at "
+               f"every V\\* down to {plan['search']['vmin_factor']:g} × the start, or the only root found is that of a "
+               f"parasitic mode (its frequency outside {PARASITIC_BAND[0]:g}–{PARASITIC_BAND[1]:g} × ω_f); † : N below the "
+               f"scheme's stability limit (see below).", "",
+               markdown_table(["scheme"] + [f"N={n}" for n in ns], wide(t["convergence"], schemes, ns, convergence_cell)),
+               "",
+               f"Relative error against V\\*_f = {fmt(ref.get('vstar'), '.8g')} ({ref.get('source', '—')}), "
+               f"and the observed order (slope of log|error| against log N over the three finest N whose "
+               f"errors are of one sign and above {resolution(plan['search']['xtol']):g}, where the roots are resolved):", "",
+               markdown_table(["scheme"] + [f"N={n}" for n in ns] + ["order"],
+                              [r + [fmt(t["orders"].get(r[0]), ".2f")] for r in
+                               wide(t["convergence"], schemes, ns, error_cell)]),
+               ""]
+        own, who, how = t["self_converged"]
+        if own is not None:
+            if how == "estimates":
+                est = converged_estimates(t["convergence"], plan["search"]["xtol"])
+                what = {"extrapolated": "extrapolated", "finest": "finest root"}
+                basis = (f"the median of the most certain estimates, {', '.join(f'{s} ({what[est[s][2]]} {est[s][0]:.6g} ± {est[s][1]:.1e})' for s in who)}. "
+                         f"A scheme's estimate is its Richardson extrapolation from its three finest N where the observed "
+                         f"order is {EXTRAPOLATION_ORDERS[0]:g}-{EXTRAPOLATION_ORDERS[1]:g}, uncertain by its distance "
+                         f"from the finest root; else its finest root, uncertain by the difference of its two finest "
+                         f"roots; the estimates within {CERTAINTY_WINDOW:g} × the smallest uncertainty count")
+            else:
+                basis = f"the median of the roots at N = {ns[-1]} of {', '.join(who)}"
+            md += [f"The reference above is the case file's, another solver's number, so those errors mix this "
+                   f"solver's own discretisation error with the coupling's. The time-step error of the coupling, "
+                   f"as far as N = {ns[-1]} converges it: relative error against this solver's own V\\*_f = {own:.6g} "
+                   f"({basis}):", "",
+                   markdown_table(["scheme"] + [f"N={n}" for n in ns] + ["order", "extrapolated V\\*_f"],
+                                  [r + [fmt(t["difference_orders"].get(r[0], (None, None))[0], ".2f"),
+                                        fmt(t["difference_orders"].get(r[0], (None, None))[1], ".6g")]
+                                   for r in wide(t["convergence"], schemes, ns,
+                                                  lambda r: error_cell(r, "error_vs_converged"))]),
+                   "",
+                   "`order`, `extrapolated`: the observed order and the Richardson-extrapolated flutter speed from the "
+                   "differences of the scheme's own roots at its three finest N (no reference needed; Celik et al., "
+                   "J. Fluids Eng. 130, 2008); `—` where there are not three roots above the stability limit or they "
+                   "do not converge monotonically. The coupled error includes the flow solver's own time "
+                   "discretisation, which dt = T_f / N refines with the coupling: the observed order is the lower "
+                   f"of the two. Errors below {t['own_uncertainty']:.1e}, the own value's uncertainty ("
+                   + ("the largest of its estimates'" if how == "estimates" else "the spread of the roots it is the median of")
+                   + "), are within its noise: they say the scheme has converged, not by how much "
+                   "(the convergence figure draws that line).", ""]
+        files.append(_csv(out / "convergence.csv", t["convergence"]))
+    if "stability" in plan["tables"]:
+        pub, pub_cols, pub_note = published_limits(plan)
+        md += ["## Stability limits", "", criterion_text(plan, an), "", *pub_note,
+               markdown_table(["scheme", "smallest stable N", "just below", "why it fails just below", *pub_cols],
+                              [[r["scheme"], limit_text(r), fmt(r["n_below"], "d"), r["failure_below"] or "—",
+                                *([pub.get(r["scheme"], "—")] if pub_cols else [])]
+                               for r in t["stability"]]), "",
+               "Responses at the N just below each limit, at the condition that fails there (red), beside the run at "
+               "the limit (grey), the paper's Fig. 7. Every stability run and its verdict is in stability_runs.csv.", "",
+               "![unstable responses just below the limit](unstable.png)", "",
+               "The same runs as envelopes on a log scale, where a slope is a growth rate (dashed: the converged one):",
+               "", "![their envelopes](unstable_envelope.png)", ""]
+        files.append(_csv(out / "stability.csv", t["stability"]))
+        files.append(_csv(out / "stability_runs.csv", t["stability_runs"]))
+    if "cost" in plan["tables"]:
+        by = {(r["scheme"], r["n_per_period"]): r for r in t["cost"]}
+        body = []
+        for s in schemes:
+            first = next((by[(s, n)] for n in ns if (s, n) in by and by[(s, n)]["family"] is not None), None)
+            per_solve = [by[(s, n)]["time_per_fluid_solve_us"] for n in ns if (s, n) in by
+                         and by[(s, n)]["time_per_fluid_solve_us"] is not None]
+            fluid = [by[(s, n)]["fluid_time_per_solve_us"] for n in ns if (s, n) in by
+                     and by[(s, n)]["fluid_time_per_solve_us"] is not None]
+            body.append([s, (first or {}).get("family") or "—", fmt((first or {}).get("fluid_solves_per_step"), "")]
+                        + [fmt(by[(s, n)]["wall_time_20_periods_s"], ".3g") if (s, n) in by else "" for n in ns]
+                        + [fmt(float(np.median(per_solve)) if per_solve else None, ".3g"),
+                           fmt(float(np.median(fluid)) if fluid else None, ".3g")])
+        groups: dict[Any, list[dict]] = {}
+        for r in t["cost"]:
+            if r["fluid_solves_per_step"] is not None:
+                groups.setdefault(r["fluid_solves_per_step"], []).append(r)
+        gbody = []
+        for k in sorted(groups, key=str):
+            members = sorted({r["scheme"] for r in groups[k]})
+            cells = []
+            for n in ns:
+                vals = [r["wall_time_20_periods_s"] for r in groups[k] if r["n_per_period"] == n and r["wall_time_20_periods_s"]]
+                cells.append(fmt(float(np.mean(vals)) if vals else None, ".3g"))
+            gbody.append([f"{k} ({', '.join(members)})"] + cells)
+        cpu_body = [[s] + [fmt(by[(s, n)]["cpu_time_20_periods_s"], ".3g") if (s, n) in by else "" for n in ns]
+                    for s in schemes]
+        md += ["## Cost (the paper's Table 2)", "",
+               f"Wall time of {REPORT_PERIODS:g} flutter periods in seconds (median time a step over the flutter search's "
+               f"runs that stayed bounded, times {REPORT_PERIODS:g} N), fluid solves a step, and time per fluid solve: "
+               "the coupled step's wall time over its fluid solves, and the flow solver's own share. Runs ran one per "
+               "worker process, single-threaded; wall times on a shared machine are noisy (CPU times are in cost.csv).", "",
+               markdown_table(["scheme", "family", "fluid solves/step"] + [f"N={n}" for n in ns]
+                              + ["µs per fluid solve", "flow's µs per solve"], body), "",
+               "Grouped by fluid solves a step, as in the paper (mean over the group's schemes):", "",
+               markdown_table(["fluid solves/step"] + [f"N={n}" for n in ns], gbody), "",
+               f"CPU time of {REPORT_PERIODS:g} flutter periods in seconds (the worker's own CPU time, which other "
+               "load on the machine does not inflate as it does wall time):", "",
+               markdown_table(["scheme"] + [f"N={n}" for n in ns], cpu_body), "",
+               "![accuracy against cost](accuracy_cost.png)", ""]
+        files.append(_csv(out / "cost.csv", t["cost"]))
+    if "convergence" in plan["tables"]:
+        md += ["## Figures", "", "![error against N](convergence.png)", "",
+               f"Pitch response at V\\* = {an.vstar0:.6g} (where every flutter search starts), several N per scheme "
+               "(the paper's Figs. 3-6):", "", "![responses](responses.png)", ""]
+    figs = draw_figures(data, t, out)
+    files += figs
+    report = out / "report.md"
+    atomic_write_text(report, "\n".join(md) + "\n")
+    return [report] + files

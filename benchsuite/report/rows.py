@@ -1,0 +1,125 @@
+"""The rows of the report's tables, one dict per scheme and N (or per stability run), from the analysis.
+
+The convergence rows here are the raw ones, errors against the reference only; the errors against
+the solver's own converged value are added by :func:`benchsuite.report.tables.convergence_rows`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from benchsuite.report.data import SweepData, ok_record, stability_limits
+from benchsuite.store import Record
+from benchsuite.sweep import is_failed, root_status
+
+
+REPORT_PERIODS = 20.0   # the paper's Table 2 times 20 flutter periods
+
+
+def raw_convergence_rows(data: SweepData) -> list[dict]:
+    """One row per scheme and N: status, flutter speed index, frequency, error against the reference."""
+    an = data.analysis
+    ref = an.reference.get("vstar")
+    limits = stability_limits(data)
+    rows = []
+    for (scheme, n), (cfg, rec) in an.flutter.items():
+        row: dict[str, Any] = {"scheme": scheme, "n_per_period": n, "status": "missing", "flutter_speed_index": None,
+                               "flutter_frequency": None, "relative_error": None, "reference_flutter_speed_index": ref,
+                               "raw_root": None, "below_stability_limit": None, "search_runs": None,
+                               "search_wall_time_s": None, "search_cpu_time_s": None, "error": ""}
+        if is_failed(rec):
+            row["status"] = "failed"
+            row["error"] = rec.result.get("error", "") if isinstance(rec, Record) else ""
+        elif isinstance(rec, Record):
+            res = rec.result
+            status = root_status(res, an.omega_ref)
+            row.update(status=status, raw_root=res.get("flutter_speed_index"), search_runs=res.get("n_runs"),
+                       search_wall_time_s=sum(r["wall_time_s"] for r in res["runs"]),
+                       search_cpu_time_s=sum(r.get("cpu_time_s") or 0.0 for r in res["runs"]))
+            if status == "ok":
+                row["flutter_speed_index"] = res["flutter_speed_index"]
+                row["flutter_frequency"] = res["flutter_frequency"]
+                if ref:
+                    row["relative_error"] = res["flutter_speed_index"] / ref - 1.0
+        if scheme in limits:
+            lim = limits[scheme]
+            row["below_stability_limit"] = bool(lim is None or n < lim)
+        rows.append(row)
+    return rows
+
+
+def stability_rows(data: SweepData) -> list[dict]:
+    an = data.analysis
+    rows = []
+    conds = [c[0] for c in an.conditions]
+    for scheme, ss in an.stability.items():
+        row: dict[str, Any] = {"scheme": scheme, "status": ss.status, "stability_limit": ss.scan.limit,
+                               "n_min": ss.scan.grid[0], "n_max": ss.scan.grid[-1], "n_below": ss.scan.below,
+                               "failure_below": "", "runs": sum(len(e) for _, e, _ in ss.trail)}
+        for label in conds:
+            sc, wc = ss.conv.get(label, (None, None))
+            row[f"converged_growth_rate[{label}]"] = sc
+            row[f"converged_frequency[{label}]"] = wc
+        by_n = {n: (entries, passed) for n, entries, passed in ss.trail}
+        if ss.scan.limit in by_n:
+            for label, v, cfg, rec, passed, why in by_n[ss.scan.limit][0]:
+                r = ok_record(rec)
+                row[f"growth_rate_at_limit[{label}]"] = r.result.get("growth_rate") if r else None
+        if ss.scan.below in by_n:
+            why = [f"{label}: {w}" for label, v, cfg, rec, passed, w in by_n[ss.scan.below][0] if passed is False]
+            row["failure_below"] = "; ".join(why)
+        if ss.status == "failed":
+            errs = {e[3].result.get("error", "") for _, entries, _ in ss.trail for e in entries
+                    if isinstance(e[3], Record) and is_failed(e[3])}
+            row["failure_below"] = "run failed: " + "; ".join(sorted(errs))
+        rows.append(row)
+    return rows
+
+
+def stability_run_rows(data: SweepData) -> list[dict]:
+    rows = []
+    for scheme, ss in data.analysis.stability.items():
+        for n, entries, passed in ss.trail:
+            for label, v, cfg, rec, p, why in entries:
+                r = ok_record(rec)
+                rows.append({"scheme": scheme, "n_per_period": n, "condition": label, "vstar": v,
+                             "status": (r.result["status"] if r else ("failed" if is_failed(rec) else "missing")),
+                             "growth_rate": r.result.get("growth_rate") if r else None,
+                             "frequency": r.result.get("frequency") if r else None,
+                             "passed": p, "why": why, "n_passed": passed,
+                             "wall_time_s": r.result.get("wall_time_s") if r else None})
+    return rows
+
+
+def cost_rows(data: SweepData) -> list[dict]:
+    """Per scheme and N: wall and CPU time of 20 flutter periods, fluid solves a step, time per fluid solve.
+
+    Times are medians over the flutter search's runs that did not diverge, per step, times ``20 N``
+    steps; time per fluid solve is the coupled wall time of a run over its fluid solves, and the flow
+    solver's own share (``fluid_time_per_solve_us``).
+    """
+    rows = []
+    for (scheme, n), (cfg, rec) in data.analysis.flutter.items():
+        r = ok_record(rec)
+        row: dict[str, Any] = {"scheme": scheme, "n_per_period": n, "family": None, "fluid_solves_per_step": None,
+                               "wall_time_20_periods_s": None, "cpu_time_20_periods_s": None,
+                               "time_per_fluid_solve_us": None, "fluid_time_per_solve_us": None,
+                               "measured_fluid_solves_per_step": None, "runs_timed": 0}
+        if r is not None:
+            info = r.result.get("scheme_info", {})
+            row["family"] = info.get("family")
+            row["fluid_solves_per_step"] = info.get("fluid_solves_per_step")
+            ok = [x for x in r.result["runs"] if x["status"] == "ok" and x["steps"] > 0 and x["fluid_solves"] > 0]
+            if ok:
+                steps = REPORT_PERIODS * n
+                row["wall_time_20_periods_s"] = float(np.median([x["wall_time_s"] / x["steps"] for x in ok])) * steps
+                row["cpu_time_20_periods_s"] = float(np.median([(x.get("cpu_time_s") or 0.0) / x["steps"] for x in ok])) * steps
+                row["time_per_fluid_solve_us"] = float(np.median([x["wall_time_s"] / x["fluid_solves"] for x in ok])) * 1e6
+                row["fluid_time_per_solve_us"] = float(np.median([x["fluid_wall_time_s"] / x["fluid_solves"] for x in ok])) * 1e6
+                row["measured_fluid_solves_per_step"] = float(np.median(
+                    [(x["fluid_solves"] - x.get("startup_fluid_solves", 0)) / x["steps"] for x in ok]))
+                row["runs_timed"] = len(ok)
+        rows.append(row)
+    return rows

@@ -1,0 +1,100 @@
+"""The report's tables as a whole (convergence rows with the errors against the own converged value,
+orders, stability, cost) and the cells they are printed with, in markdown and on the terminal."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from benchsuite.report.data import SweepData
+from benchsuite.report.estimates import difference_orders, observed_orders, own_uncertainty, resolution, self_converged
+from benchsuite.report.rows import cost_rows, raw_convergence_rows, stability_rows, stability_run_rows
+
+
+def convergence_rows(data: SweepData) -> list[dict]:
+    """One row per scheme and N: status, flutter speed index, frequency, error against the reference
+    (and against this solver's own converged value, :func:`self_converged`, where there is one)."""
+    return _rows_and_own(data)[0]
+
+
+def _rows_and_own(data: SweepData) -> tuple[list[dict], tuple[float | None, list[str], str]]:
+    """:func:`convergence_rows` and the :func:`self_converged` value they were measured against."""
+    rows = raw_convergence_rows(data)
+    converged = self_converged(data, rows)
+    own = converged[0]
+    if own:
+        for row in rows:
+            if row["flutter_speed_index"] is not None:
+                row["error_vs_converged"] = row["flutter_speed_index"] / own - 1.0
+    return rows, converged
+
+
+def all_tables(data: SweepData) -> dict:
+    """Every table of the report, computed once: convergence rows (with the own converged value and its
+    uncertainty), observed and difference orders, stability limits and runs, cost."""
+    conv, converged = _rows_and_own(data)
+    xtol = data.plan["search"]["xtol"]
+    return {"convergence": conv, "self_converged": converged, "own_uncertainty": own_uncertainty(data, conv, converged),
+            "orders": observed_orders(conv, xtol),
+            "difference_orders": difference_orders(conv, resolution(xtol)),
+            "stability": stability_rows(data), "stability_runs": stability_run_rows(data), "cost": cost_rows(data)}
+
+
+def fmt(x: Any, spec: str = ".4g") -> str:
+    """``x`` formatted by ``spec``; ``—`` for ``None`` and non-finite values."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return format(x, spec)
+
+
+def convergence_cell(row: dict) -> str:
+    """A convergence row's V*_f (``†`` below the stability limit), else its status."""
+    if row["status"] != "ok":
+        return row["status"]
+    return f"{row['flutter_speed_index']:#.6g}" + ("†" if row["below_stability_limit"] else "")
+
+
+def error_cell(row: dict, key: str = "relative_error") -> str:
+    """A convergence row's error ``key`` as ``+1.2e-03``, else its status (``—`` where there is none)."""
+    if row["status"] != "ok" or row.get(key) is None:
+        return row["status"] if row["status"] != "ok" else "—"
+    return f"{row[key]:+.1e}"
+
+
+def published_limits(plan: dict) -> tuple[dict, list[str], list[str]]:
+    """The case file's ``[published.stability_limits]``: ``(scheme -> text, extra column, note lines)``."""
+    pub = plan.get("published") or {}
+    limits = pub.get("stability_limits") or {}
+    if not limits:
+        return {}, [], []
+    return (dict(limits), ["published"],
+            [f"`published`: the smallest stable N as {pub.get('source', 'the case file')} states it (quoted from "
+             f"the case file's `[published]` table; a different flow solver and mesh, so a comparison of trends, "
+             f"not a check of digits).", ""])
+
+
+def limit_text(row: dict) -> str:
+    """A stability row's limit: ``N``, ``≤ N`` (stable from the first N tried), ``> N_max``, or its status."""
+    if row["status"] != "done":
+        return row["status"]
+    if row["stability_limit"] is None:
+        return f"> {row['n_max']}"
+    if row["n_below"] is None:
+        return f"≤ {row['stability_limit']}"
+    return str(row["stability_limit"])
+
+
+def wide(rows: list[dict], schemes: list[str], ns: list[int], cell) -> list[list[str]]:
+    """Rows per scheme and N as one line per scheme with a ``cell(row)`` per N (empty where there is no row)."""
+    by = {(r["scheme"], r["n_per_period"]): r for r in rows}
+    return [[s] + [cell(by[(s, n)]) if (s, n) in by else "" for n in ns] for s in schemes]
+
+
+def markdown_table(header: list[str], body: list[list[str]]) -> str:
+    """A GitHub markdown table (``|`` in cells escaped)."""
+    def esc(x: Any) -> str:
+        return str(x).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(esc(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in body]
+    return "\n".join(lines)
