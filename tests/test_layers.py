@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
     "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
              "provenance"},
-    "runs": {"simulate", "analysis", "flutter", "verification", "overrides", "convergence"},
+    "runs": {"simulate", "analysis", "flutter", "verification", "overrides", "convergence", "linear_stability"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
     "cli": {"cli"},
 }
