@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from benchsuite.api import BenchsuiteError, Case
 
 TYPICAL_SECTION_KEYS = ("a", "x_alpha", "r_alpha2", "omega_ratio", "mu")
-MODAL_KEYS = ("generalized_masses", "frequencies", "mu", "omega_ref")
+MODAL_KEYS = ("generalized_masses", "mu", "omega_ref")  # and frequencies or generalized_stiffnesses
 
 
 @dataclass(frozen=True)
@@ -105,9 +105,13 @@ def typical_section(a: float, x_alpha: float, r_alpha2: float, omega_ratio: floa
     return Structure(M=M, G=G, K=K, mu=mu, kind="typical-section", params=params, dof_names=("h/b", "alpha"))
 
 
-def modal_structure(generalized_masses, frequencies, mu: float, omega_ref: float,
-                    damping_ratios=None, **params) -> Structure:
+def modal_structure(generalized_masses, frequencies=None, mu: float | None = None, omega_ref: float | None = None,
+                    damping_ratios=None, generalized_stiffnesses=None, **params) -> Structure:
     """A structure of uncoupled normal modes, nondimensionalised by ``omega_ref`` and the first mass.
+
+    The natural frequencies (rad/s) are given, or follow from generalised stiffnesses,
+    ``omega_i = sqrt(k_i / m_i)`` (as a finite-element model gives its modes); other keywords are
+    kept in ``params`` (a case's reference lengths, its mode-shape file).
 
     Notes
     -----
@@ -115,7 +119,17 @@ def modal_structure(generalized_masses, frequencies, mu: float, omega_ref: float
 
     divided by ``m_1 omega_ref^2`` with time ``omega_ref t``.
     """
+    if mu is None or omega_ref is None:
+        raise BenchsuiteError("modal structure: mu and omega_ref are required")
     m = np.asarray(generalized_masses, dtype=float)
+    if (frequencies is None) == (generalized_stiffnesses is None):
+        raise BenchsuiteError("modal structure: give frequencies or generalized_stiffnesses (one of them)")
+    if generalized_stiffnesses is not None:
+        k = np.asarray(generalized_stiffnesses, dtype=float)
+        if k.shape != m.shape or np.any(k <= 0) or np.any(m <= 0):
+            raise BenchsuiteError("modal structure: generalized_stiffnesses must match generalized_masses and be positive")
+        frequencies = [float(v) for v in np.sqrt(k / m)]
+        params = dict(params, generalized_stiffnesses=list(k))
     w = np.asarray(frequencies, dtype=float) / float(omega_ref)
     z = np.zeros_like(m) if damping_ratios is None else np.asarray(damping_ratios, dtype=float)
     if m.shape != w.shape or m.shape != z.shape or m.ndim != 1 or np.any(m <= 0):
@@ -138,8 +152,11 @@ def structure_from_case(case: Case) -> Structure:
         return typical_section(*(float(s[k]) for k in TYPICAL_SECTION_KEYS), **extra)
     if kind == "modal":
         missing = [k for k in MODAL_KEYS if k not in s]
+        if not missing and "frequencies" not in s and "generalized_stiffnesses" not in s:
+            missing = ["frequencies"]
         if missing:
-            raise BenchsuiteError(f"case {case.name!r}: [structure] lacks {missing[0]!r} (modal needs {', '.join(MODAL_KEYS)})")
+            raise BenchsuiteError(f"case {case.name!r}: [structure] lacks {missing[0]!r} (modal needs "
+                                  f"{', '.join(MODAL_KEYS)}, and frequencies or generalized_stiffnesses)")
         return modal_structure(**s)
     raise BenchsuiteError(f"case {case.name!r}: unknown structure kind {kind!r} (typical-section or modal)")
 

@@ -49,3 +49,16 @@ def test_bad_section_rejected():
         typical_section(a=0, x_alpha=1.0, r_alpha2=0.5, omega_ratio=1, mu=10)  # M not positive definite
     with pytest.raises(BenchsuiteError):
         typical_section(a=0, x_alpha=0.1, r_alpha2=0.5, omega_ratio=1, mu=-1)
+
+
+def test_modal_structure_from_generalized_stiffnesses():
+    """A finite-element model's modal masses and stiffnesses give omega_i = sqrt(k_i / m_i)."""
+    st = modal_structure([2.0, 1.0], generalized_stiffnesses=[200.0, 900.0], mu=100.0, omega_ref=10.0)
+    np.testing.assert_allclose(st.natural_frequencies(), [1.0, 3.0])
+    assert st.params["frequencies"] == pytest.approx([10.0, 30.0]) and st.params["generalized_stiffnesses"] == [200.0, 900.0]
+    with pytest.raises(BenchsuiteError, match="one of them"):
+        modal_structure([2.0, 1.0], [10.0, 30.0], mu=1.0, omega_ref=1.0, generalized_stiffnesses=[1.0, 1.0])
+    with pytest.raises(BenchsuiteError, match="one of them"):
+        modal_structure([2.0, 1.0], mu=1.0, omega_ref=1.0)
+    with pytest.raises(BenchsuiteError, match="positive"):
+        modal_structure([2.0, 1.0], generalized_stiffnesses=[1.0, -1.0], mu=1.0, omega_ref=1.0)
