@@ -18,7 +18,10 @@ Format (see ``cases/typical-section.toml``)::
                                       # flutter_frequency (omega_f / omega_ref), source
     [published]                       # what a publication reports, for the reports to print beside
                                       # benchsuite's results: source, [published.stability_limits]
-                                      # (scheme = "smallest stable N as the text states it")
+                                      # (scheme = "smallest stable N as the text states it"),
+                                      # [[published.flutter_points]] (an experiment's flutter points:
+                                      # mach, mu, flutter_speed_index, frequency_ratio = omega_f /
+                                      # omega_ref; optional density kg/m^3, speed m/s, source)
 """
 
 from __future__ import annotations
@@ -102,18 +105,50 @@ def _references(path, table: dict) -> dict:
     return out
 
 
+FLUTTER_POINT_KEYS = ("mach", "mu", "flutter_speed_index", "frequency_ratio")
+FLUTTER_POINT_OPTIONAL = ("density", "speed", "source")
+
+
 def _published(path, table: dict) -> dict:
     for key, value in table.items():
         if key == "source":
             ok = isinstance(value, str)
         elif key == "stability_limits":
             ok = isinstance(value, dict) and all(isinstance(v, str) for v in value.values())
+        elif key == "flutter_points":
+            _flutter_points(path, value)
+            continue
         else:
-            raise CaseFileError(f"{path}: [published] unknown key {key!r} (source, stability_limits)")
+            raise CaseFileError(f"{path}: [published] unknown key {key!r} (source, stability_limits, flutter_points)")
         if not ok:
             raise CaseFileError(f"{path}: [published] key {key!r} should be "
                                 + ("a string" if key == "source" else "a table of strings (scheme = \"as stated\")"))
-    return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
+    if "flutter_points" in out:
+        out["flutter_points"] = [dict(p) for p in out["flutter_points"]]
+    return out
+
+
+def _flutter_points(path, points) -> None:
+    """``[[published.flutter_points]]``: a list of tables, each with the positive numbers of
+    :data:`FLUTTER_POINT_KEYS` (``mach`` may be 0) and optionally ``density``, ``speed``, ``source``."""
+    where = f"{path}: [[published.flutter_points]]"
+    if not isinstance(points, list) or not points or not all(isinstance(p, dict) for p in points):
+        raise CaseFileError(f"{where} should be a list of tables (one [[published.flutter_points]] per point)")
+    for n, point in enumerate(points, 1):
+        missing = [k for k in FLUTTER_POINT_KEYS if k not in point]
+        if missing:
+            raise CaseFileError(f"{where} point {n} lacks {missing[0]!r} (each needs {', '.join(FLUTTER_POINT_KEYS)})")
+        for key, value in point.items():
+            if key == "source":
+                if not isinstance(value, str):
+                    raise CaseFileError(f"{where} point {n} key 'source' should be a string")
+            elif key in FLUTTER_POINT_KEYS or key in FLUTTER_POINT_OPTIONAL:
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 or (value == 0 and key != "mach"):
+                    raise CaseFileError(f"{where} point {n} key {key!r} should be a positive number, got {value!r}")
+            else:
+                known = ", ".join(FLUTTER_POINT_KEYS + FLUTTER_POINT_OPTIONAL)
+                raise CaseFileError(f"{where} point {n}: unknown key {key!r} (known: {known})")
 
 
 def _kind_name(kind) -> str:
