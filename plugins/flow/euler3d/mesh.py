@@ -38,8 +38,10 @@ with the foci at the trailing edge and just behind the leading edge: the coordin
 :math:`\\rho = \\rho_{LE}`, :math:`\\sinh\\rho_{LE} = \\sqrt{2 r_{LE}/c}`, is an ellipse with the
 section's leading-edge radius through its leading edge, ``a = c / (1 + cosh rho_LE)``.  The wall is
 :math:`\\rho = \\rho_w(\\theta)` (solved by bisection so that the node lies on the section; exact
-at the edges), the layers :math:`\\rho = \\rho_w + (\\rho_{max} - \\rho_w) g(j / n_j)` with ``g`` a
-one-sided tanh stretching, and :math:`a \\sinh\\rho_{max}` = ``far_field`` root chords.  Span stations
+at the edges), the layers :math:`\\rho = \\rho_w (1 - g)^{10} + \\rho_{max}\\, g`, ``g(j / n_j)`` a
+one-sided tanh stretching (the wall's shape fades within a few layers, so that the closed tip's
+thinning sections do not shear the cells far out), and :math:`a \\sinh\\rho_{max}` = ``far_field``
+root chords.  Span stations
 follow two-sided (wing) and one-sided (outboard) tanh stretchings (Vinokur, J. Comput. Phys. 50,
 1983); each station ``k`` is the plane ``y = y_k``.  (Blending the stations toward evenly spaced
 ones far out, tried, lowered the 99th percentile of the aspect ratio only from 723 to 581 and
@@ -47,6 +49,25 @@ doubled the largest ``j`` volume ratio, 2.2 to 4.1.)
 
 The stretchings are functions fixed by the coarse level and sampled 2x, 4x as densely for
 ``medium`` and ``fine``: the coarse grid's nodes are every other node of the medium grid, exactly.
+
+Levels (measured here with :mod:`~benchsuite_plugins.flow.euler3d.quality`; far field 10.32 root
+chords from the wall at every level; every volume positive):
+
+- ``coarse``: 96 x 28 x 40 = 107 520 cells; coordinates 2.8 MB (with four mode fields 13.8 MB);
+  mean wall height 3.2e-3; largest volume ratios i/j/k 8.7/2.2/1.8; peak memory of building it and
+  its quality 104 MB.
+- ``medium``: 192 x 56 x 80 = 860 160 cells; 21.4 MB (107 MB); 1.5e-3; 8.7/1.8/2.3; 284 MB.
+- ``fine``: 384 x 112 x 160 = 6 881 280 cells; 168 MB (841 MB); 7.5e-4; 8.8/1.7/2.8; 1.65 GB
+  (built in 1.8 s; the solver's own fields per cell come on top).
+
+Wall heights in root chords.  The in-section skewness is under 1.7 degrees
+(conformal); the ``i``-``k`` angle is the leading-edge sweep's (``|cos|`` 0.72); the largest
+``j``-``k`` skewness (0.91, 0.96, 0.98) and ``k`` volume ratio are in the closed tip's last cells,
+where the round cap's thickness falls to zero; the largest ``i`` volume ratio (8.7) is at the
+trailing edge, a focus of the elliptic coordinates, where cells scale as
+:math:`\\sinh^2\\rho + \\sin^2\\theta`; the largest aspect ratios (1.6e4, 3.4e4, 6.9e4) at the
+cut's edges far outboard, where spanwise spacing is large and the slit's ends are foci (99th
+percentile 720).
 """
 
 from __future__ import annotations
