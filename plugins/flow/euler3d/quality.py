@@ -166,8 +166,9 @@ def mesh_quality(mesh, fields: dict | None = None) -> dict[str, float]:
 
 
 def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
-    """Write a figure of the surface grid (the wall seen from above, with the closed tip) and of one
-    span station's cut (near the section and whole), ``station`` (node ``k``) default mid-span."""
+    """Write a figure of the surface grid (the wall seen from above, with the closed tip), of one
+    span station's cut (near the section and whole), ``station`` (node ``k``) default mid-span, and
+    of the spanwise cut through mid-chord (the ``i = ni/4`` and ``3 ni/4`` grid surfaces) at the tip."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -176,7 +177,7 @@ def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
     X = mesh.X
     ni, kt = mesh.ni, mesh.k_tip
     k = mesh.k_wing // 2 if station is None else int(station)
-    fig, ax = plt.subplots(1, 3, figsize=(15, 5))
+    fig, ax = plt.subplots(1, 4, figsize=(20, 5))
     up = X[ni // 2:, 0, : kt + 1]  # upper surface, leading edge to trailing edge
     for a in (up, up.transpose(1, 0, 2)):
         for line in a:
@@ -195,6 +196,16 @@ def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
             a.set(xlim=(x0 - pad, x1 + pad), ylim=(-0.6 * (x1 - x0), 0.6 * (x1 - x0)))
         a.set(aspect="equal", xlabel="x / c_r", ylabel="z / c_r",
               title=f"station k = {k} (wall y = {X[0, 0, k, 1]:.3f})" + (" near the wall" if zoom else ""))
+    b = X[0, 0, mesh.k_wing, 1]
+    for i in (ni // 4, 3 * ni // 4):
+        S = X[i, :, :, :]
+        for line in S:
+            ax[3].plot(line[:, 1], line[:, 2], "b-", lw=0.3)
+        for line in S.transpose(1, 0, 2):
+            ax[3].plot(line[:, 1], line[:, 2], "b-", lw=0.3)
+        ax[3].plot(S[0, : kt + 1, 1], S[0, : kt + 1, 2], "k-", lw=1.0)
+    ax[3].set(xlim=(b - 0.08, b + 0.08), ylim=(-0.06, 0.06), aspect="equal", xlabel="y / c_r", ylabel="z / c_r",
+              title="mid-chord spanwise cut at the closed tip")
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
