@@ -127,3 +127,19 @@ def test_implied_wing_mass_is_the_case_s(case, data):
     assert m == pytest.approx([1.740, 1.695, 1.736, 1.692], abs=6e-4)
     assert m.mean() == pytest.approx(case.structure["modal_mass"], abs=6e-4)
     assert 1 - m.mean() / case.structure["mass"] == pytest.approx(0.081, abs=0.001)
+
+
+def test_case_mode_fields_check_the_structure_s_mode_count(case, grid, tmp_path):
+    import dataclasses
+
+    mesh, wall, V = grid
+    w2, V2 = M.case_mode_fields(case, mesh)
+    assert np.array_equal(w2, wall) and np.array_equal(V2, V)
+    s = dict(case.structure, generalized_masses=case.structure["generalized_masses"][:3],
+             generalized_stiffnesses=case.structure["generalized_stiffnesses"][:3], damping_ratios=[0.0] * 3)
+    three = dataclasses.replace(case, structure=s)
+    with pytest.raises(BenchsuiteError, match="4 modes, but the structure has 3"):
+        M.case_mode_fields(three, mesh)
+    gone = dataclasses.replace(case, structure=dict(case.structure, mode_shapes="agard445.6/none.csv"))
+    with pytest.raises(BenchsuiteError, match="none.csv: no such file"):
+        M.case_mode_fields(gone, mesh)

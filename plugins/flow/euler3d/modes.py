@@ -29,7 +29,8 @@ from benchsuite.api import BenchsuiteError
 from benchsuite_plugins.flow.euler3d.geometry import Planform, half_thickness
 from benchsuite_plugins.flow.euler3d.quality import cell_volumes
 
-__all__ = ["ModeData", "deform", "implied_mass", "mode_file", "read_modes", "volume_modes", "wall_modes"]
+__all__ = ["ModeData", "case_mode_fields", "deform", "implied_mass", "mode_file", "read_modes", "volume_modes",
+           "wall_modes"]
 
 
 @dataclass(frozen=True)
@@ -173,6 +174,19 @@ def deform(X0: NDArray, fields: NDArray, q, where: str = "") -> NDArray:
         raise BenchsuiteError(f"euler3d: the mesh folds at modal amplitudes q = [{amps}]{' ' + where if where else ''}: "
                               f"cell ({i}, {j}, {k}) has volume {vol.flat[bad]:.3g} (the deformation is too large for the grid)")
     return X
+
+
+def case_mode_fields(case, mesh, kernel: str = "thin_plate_spline") -> tuple[NDArray, NDArray]:
+    """A case's modes on a grid: ``(wall, volume)`` of :func:`wall_modes` and :func:`volume_modes`,
+    the file checked against the structure's mode count, lengths in the case's ``length_unit``."""
+    from benchsuite.structure import structure_from_case
+
+    st = structure_from_case(case)
+    if "length_unit" not in st.params:
+        raise BenchsuiteError(f"case {case.name!r}: [structure] lacks 'length_unit' (metres per grid unit)")
+    data = read_modes(mode_file(case), n_modes=st.n_dof)
+    wall = wall_modes(mesh, data, float(st.params["length_unit"]), kernel)
+    return wall, volume_modes(mesh, wall)
 
 
 def implied_mass(data: ModeData, generalized_masses, planform: Planform, n: int = 200) -> NDArray:
