@@ -233,6 +233,11 @@ class FlowSolver(ABC):
     def describe(self) -> str:
         return self.description
 
+    def step_seconds(self) -> float | None:
+        """Seconds one physical step takes with these settings, where the solver knows (a figure
+        measured on its development machine, for a sweep's estimate before any unit is stored)."""
+        return None
+
     # --- helpers for implementations -------------------------------------------------------
     def _timed(self):
         return _Timer(self.counters)

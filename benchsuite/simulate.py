@@ -191,7 +191,8 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
              vstar: float | None = None, n_per_period: int = 100, periods: float | None = None,
              q0=None, qdot0=None, *, solver_settings: dict | None = None, registry: Registry | None = None,
              divergence_factor: float = DIVERGENCE_FACTOR,
-             progress: Callable[[int, int], None] | None = None) -> Response:
+             progress: Callable[[int, int], None] | None = None,
+             on_step: Callable[[int, int, NDArray, Any], None] | None = None) -> Response:
     """Run one coupled simulation; a run that blows up stops early with status ``diverged``.
 
     Parameters
@@ -211,7 +212,10 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     divergence_factor : float
         The run is ``diverged`` once ``max |E|`` exceeds this multiple of ``max |E_0|`` (or is not finite).
     progress : callable, optional
-        ``progress(step, total)`` called every few hundred steps.
+        ``progress(step, total)`` called every 1 % of the steps.
+    on_step : callable, optional
+        ``on_step(step, total, E, counters)`` at the same steps, with the structural state
+        ``E = [q, q']`` and the flow's counters (fluid solves, pseudo-iterations) so far.
     """
     registry = registry or default_registry()
     case = resolve_case(case, registry)
@@ -262,8 +266,11 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
             status, last = "diverged", (k if math.isfinite(amp) else k - 1)
             reason = f"step {k}: max|E| = {amp:.3g} > {divergence_factor:g} x initial" if math.isfinite(amp) else f"step {k}: non-finite state"
             break
-        if progress is not None and k % every == 0:
-            progress(k, nsteps)
+        if k % every == 0:
+            if progress is not None:
+                progress(k, nsteps)
+            if on_step is not None:
+                on_step(k, nsteps, e, flow.counters)
     wall = time.perf_counter() - wall0
     c1 = (flow.counters.fluid_solves, flow.counters.pseudo_iterations, flow.counters.wall_time_s)
     sl = slice(0, last + 1)

@@ -19,7 +19,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
     "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
-             "provenance"},
+             "provenance", "progress"},
     "runs": {"simulate", "analysis", "flutter", "verification", "overrides", "convergence", "linear_stability"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
     "cli": {"cli"},

@@ -101,3 +101,89 @@ def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
                 os.kill(p, signal.SIGKILL)
             except OSError:
                 pass
+
+
+# -- where output goes, and paths that cannot take it -----------------------------------------------
+SWEEP = ["sweep", "--case", "typical-section", "--solver", "theodorsen", "--schemes", "hlm4", "--n-per-period", "40",
+         "--tables", "convergence", "--executor", "serial", "--periods", "6"]
+
+
+def test_a_sweep_without_reports_writes_to_the_working_folder_not_the_committed_reports(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    rc = main(SWEEP)
+    assert rc == ExitCode.OK
+    written = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
+    assert any(w.startswith("out/reports/typical-section/theodorsen/") for w in written)
+    assert not any(w.startswith("reports/") for w in written), written
+
+
+@pytest.mark.parametrize("flag", ["--reports", "--results"])
+def test_an_output_path_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, flag, monkeypatch):
+    import benchsuite.sweep.execution as execution
+
+    monkeypatch.setattr(execution, "execute_unit", lambda *a, **k: pytest.fail("computed before the path check"))
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    other = "--results" if flag == "--reports" else "--reports"
+    err = _one_line_error(capsys, *SWEEP, flag, str(f), other, str(tmp_path / "ok"))
+    assert flag in err and "not a directory" in err
+
+
+def test_run_out_and_the_cache_directory_are_checked_before_the_run(tmp_path, capsys, monkeypatch):
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    err = _one_line_error(capsys, "run", "--case", "typical-section", "--out", str(f))
+    assert "--out" in err
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(f))
+    err = _one_line_error(capsys, "run", "--case", "typical-section")
+    assert "BENCHSUITE_CACHE_DIR" in err
+
+
+def test_a_finished_run_is_not_lost_when_its_files_cannot_be_written(tmp_path, capsys, monkeypatch):
+    import benchsuite.cli.run as run_cli
+
+    real = run_cli._write_outputs
+    calls = []
+
+    def flaky(resp, out):
+        calls.append(out)
+        if len(calls) == 1:
+            raise OSError(28, "No space left on device")
+        return real(resp, out)
+
+    monkeypatch.setattr(run_cli, "_write_outputs", flaky)
+    rc = main(["run", "--case", "typical-section", "--n-per-period", "40", "--periods", "2", "--out",
+               str(tmp_path / "o"), "--json"])
+    cap = capsys.readouterr()
+    assert rc == ExitCode.OK and "No space left" in cap.err and str(calls[1]) in cap.err
+    assert sorted(p.suffix for p in calls[1].iterdir()) == [".csv", ".png"]
+
+
+# -- cost before commitment ----------------------------------------------------------------------------
+def test_dry_run_prints_the_plan_and_computes_nothing(tmp_path, capsys, monkeypatch):
+    import json
+
+    import benchsuite.sweep.execution as execution
+
+    args = [*SWEEP, "--results", str(tmp_path / "r"), "--reports", str(tmp_path / "p")]
+    monkeypatch.setattr(execution, "execute_unit", lambda *a, **k: pytest.fail("a dry run computed"))
+    assert main([*args, "--dry-run", "--json"]) == ExitCode.OK
+    d = json.loads(capsys.readouterr().out)["plan"]
+    assert d["needed"] == 1 and d["stored"] == 0 and d["estimated_seconds"] > 0
+    assert d["units"] == ["flutter hlm4 N=40"]
+    monkeypatch.undo()
+    assert main(args) == ExitCode.OK
+    err = capsys.readouterr().err
+    assert err.startswith("plan: 1 units to compute now (1 flutter), 0 stored")
+    assert main([*args, "--dry-run"]) == ExitCode.OK
+    out = capsys.readouterr().out
+    assert "plan: 0 units to compute now (nothing), 1 stored and reused" in out
+    assert "from this store's units of the same solver and settings" in out
+
+
+def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():
+    from benchsuite.sweep.estimate import eta_seconds
+
+    assert eta_seconds(10.0, 0.0, 5.0) is None            # nothing computed yet: no estimate, not a guess
+    assert eta_seconds(10.0, 1.0, 4.0) == pytest.approx(30.0)
+    assert eta_seconds(10.0, 4.0, 4.0) == 0.0

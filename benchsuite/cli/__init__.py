@@ -35,6 +35,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _show_progress_notes() -> None:
+    """Show :mod:`benchsuite.progress` notes on stderr (once per process)."""
+    from benchsuite.progress import LOGGER
+
+    if not any(getattr(h, "benchsuite_progress", False) for h in LOGGER.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("benchsuite: %(message)s"))
+        handler.benchsuite_progress = True
+        LOGGER.addHandler(handler)
+    LOGGER.setLevel(logging.INFO)
+    LOGGER.propagate = False
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command ``argv`` names (default: ``sys.argv[1:]``); the exit code (:class:`ExitCode`)."""
     logging.basicConfig(level=logging.WARNING, format="benchsuite: %(message)s", stream=sys.stderr)
@@ -58,6 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             raise UsageError(f"{where}: unrecognized arguments: {' '.join(extra)}")
         if args.verbose:
             logging.getLogger("benchsuite").setLevel(logging.INFO)
+        if not getattr(args, "json", False):       # the phases of long work, one line each, on stderr
+            _show_progress_notes()
         if not getattr(args, "func", None):
             parser.print_help()
             return ExitCode.USAGE_ERROR

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shlex
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Callable
@@ -14,6 +16,49 @@ from typing import Callable
 from benchsuite.api import Case
 from benchsuite.config import setting
 from benchsuite.errors import UsageError
+
+
+#: Where ``sweep``, ``report`` and ``validate`` write when no ``--reports`` is named: a working folder
+#: (ignored by git), never the repository's committed evidence under ``reports/``, which is
+#: regenerated only when ``--reports reports`` is named.
+DEFAULT_REPORTS = "out/reports"
+#: The results store of ``sweep`` and ``report`` when no ``--results`` is named (ignored by git).
+DEFAULT_RESULTS = "results"
+
+
+def output_dir(path: str | Path, what: str) -> Path:
+    """``path`` checked as a directory this process can write (it, or the nearest folder above it that
+    exists, takes a probe file), before any work, without creating it (a command that then fails on
+    other input leaves nothing behind); else a one-line :class:`~benchsuite.errors.UsageError`
+    naming ``what`` (the option or variable)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{what} {p}: exists and is not a directory")
+    probe_in = p
+    while not probe_in.exists():
+        probe_in = probe_in.parent
+    if not probe_in.is_dir():
+        raise UsageError(f"{what} {p}: {probe_in} is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_in, prefix=".benchsuite-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise UsageError(f"{what} {p}: cannot write there ({exc.strerror or exc})") from None
+    return p
+
+
+def check_cache_dir() -> Path:
+    """``$BENCHSUITE_CACHE_DIR`` (or the default cache) as a writable directory, or a one-line error."""
+    from benchsuite.config import cache_dir
+
+    env = os.environ.get("BENCHSUITE_CACHE_DIR")
+    if env:
+        return output_dir(env, "BENCHSUITE_CACHE_DIR")    # the cache creates it when it first writes
+    try:
+        return output_dir(cache_dir(), "the cache directory")
+    except OSError as exc:
+        raise UsageError(f"the cache directory: {exc}") from None
 
 
 class Parser(argparse.ArgumentParser):
@@ -48,16 +93,38 @@ def scheme_and_n(args, case: Case) -> tuple[str, int]:
 
 
 class LazyProgress:
-    """A rich progress bar on stderr that appears only for work longer than a second."""
+    """Progress on stderr: in a terminal a rich bar that appears only for work longer than a second;
+    in a log (stderr not a terminal) one line every ``LINE_EVERY`` of the work, also after a second."""
+
+    LINE_EVERY = 0.1
 
     def __init__(self, description: str, enabled: bool = True):
         self.description, self.enabled = description, enabled
         self.t0 = time.perf_counter()
         self.progress = None
         self.task = None
+        self.terminal = sys.stderr.isatty()
+        self._next_line = self.LINE_EVERY
+        self.detail = ""
+
+    def step(self, done: int, total: int, E, counters) -> None:
+        """``simulate``'s ``on_step``: the bar, with the flow's work and the generalised coordinates."""
+        n = len(E) // 2
+        q = ", ".join(f"{x:+.3e}" for x in E[:n])
+        self.detail = (f"{counters.fluid_solves} fluid solves, {counters.pseudo_iterations} pseudo-iterations, "
+                       f"q = [{q}]")
+        self(done, total)
 
     def __call__(self, done: float, total: float) -> None:
         if not self.enabled:
+            return
+        if not self.terminal:
+            if total and done / total >= self._next_line - 1e-12 and time.perf_counter() - self.t0 >= 1.0:
+                while done / total >= self._next_line - 1e-12:
+                    self._next_line += self.LINE_EVERY
+                print(f"benchsuite: {self.description}: step {done:.0f}/{total:.0f} ({100 * done / total:.0f} %, "
+                      f"{time.perf_counter() - self.t0:.0f} s){'; ' + self.detail if self.detail else ''}",
+                      file=sys.stderr, flush=True)
             return
         if self.progress is None:
             if time.perf_counter() - self.t0 < 1.0:
@@ -65,10 +132,11 @@ class LazyProgress:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
             self.progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f}/{task.total:.0f}"),
-                                     TimeElapsedColumn(), TimeRemainingColumn(), console=console(stderr=True), transient=True)
+                                     TimeElapsedColumn(), TimeRemainingColumn(), TextColumn("{task.fields[detail]}"),
+                                     console=console(stderr=True), transient=True)
             self.progress.start()
-            self.task = self.progress.add_task(self.description, total=total)
-        self.progress.update(self.task, completed=done, total=total)
+            self.task = self.progress.add_task(self.description, total=total, detail="")
+        self.progress.update(self.task, completed=done, total=total, detail=self.detail)
 
     def close(self):
         if self.progress is not None:
@@ -144,7 +212,7 @@ def add_case_store_arguments(p) -> None:
     """``--case``, ``--solver``, ``--results`` and ``--reports``, shared by ``sweep`` and ``report``."""
     p.add_argument("--case", help="registered case name or case TOML (default: isogai-a)")
     p.add_argument("--solver", help="flow solver (default: the case's)")
-    p.add_argument("--results", default=None, help="results store (default: results/; the units go under "
+    p.add_argument("--results", default=None, help=f"results store (default: {DEFAULT_RESULTS}/; the units go under "
                    "<case>/<solver>/ in it)")
-    p.add_argument("--reports", default=None, help="reports directory (default: reports/; the files go under "
-                   "<case>/<solver>/ in it)")
+    p.add_argument("--reports", default=None, help=f"reports directory (default: {DEFAULT_REPORTS}/, a working folder; "
+                   "the files go under <case>/<solver>/ in it; name reports/ to regenerate the committed ones)")

@@ -6,9 +6,10 @@ import json
 from pathlib import Path
 
 from benchsuite import report
-from benchsuite.cli.common import add_case_store_arguments, canonical_command, command_line, console
+from benchsuite.cli.common import (DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
+                                   command_line, console, output_dir)
 from benchsuite.config import setting
-from benchsuite.errors import ExitCode
+from benchsuite.errors import ExitCode, UsageError
 from benchsuite.plugins import default_registry
 from benchsuite.simulate import resolve_case
 
@@ -27,8 +28,10 @@ def cmd_report(args) -> int:
     case = resolve_case(args.case or setting("case", None, "isogai-a"), reg)
     solver = args.solver or case.default_solver
     reg.solver(solver)
-    results = Path(setting("results", args.results, "results"))
-    reports = Path(setting("reports", args.reports, "reports"))
+    results = Path(setting("results", args.results, DEFAULT_RESULTS))
+    if results.exists() and not results.is_dir():
+        raise UsageError(f"--results {results}: exists and is not a directory")
+    reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
     data = report.load(results, case.name, solver, reg)
     files = report.write_reports(data, reports, command=command_line(canonical_command("report", args)))
     if args.json:

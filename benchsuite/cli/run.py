@@ -7,7 +7,8 @@ import json
 import time
 from pathlib import Path
 
-from benchsuite.cli.common import LazyProgress, add_common, console, positive, print_summary, registry, scheme_and_n
+from benchsuite.cli.common import (LazyProgress, add_common, check_cache_dir, console, output_dir, positive, print_summary,
+                                   registry, scheme_and_n)
 from benchsuite.errors import ExitCode, UsageError
 from benchsuite.overrides import setup_from_args
 
@@ -85,11 +86,13 @@ def cmd_run(args) -> int:
     scheme, n = scheme_and_n(args, case)
     vstar = args.vstar if args.vstar is not None else case.vstar
     periods = args.periods or case.periods
+    out = None if not args.out else output_dir(args.out, "--out")   # checked before any computing
+    check_cache_dir()
     bar = LazyProgress(f"{case.name}/{solver_cls.name}/{scheme} N={n} V*={vstar:g}", enabled=not args.json)
     t0 = time.perf_counter()
     try:
         flow = make_solver(case, solver_cls.name, solver_settings, reg)
-        resp = simulate(case, flow, scheme, vstar=vstar, n_per_period=n, periods=periods, registry=reg, progress=bar)
+        resp = simulate(case, flow, scheme, vstar=vstar, n_per_period=n, periods=periods, registry=reg, on_step=bar.step)
     finally:
         bar.close()
     total = time.perf_counter() - t0
@@ -106,8 +109,16 @@ def cmd_run(args) -> int:
         damping_ratio=None if ident is None else ident.damping_ratio,
         total_wall_time_s=total,
     )
-    if args.out:
-        summary["outputs"] = _write_outputs(resp, Path(args.out))
+    if out is not None:
+        try:
+            summary["outputs"] = _write_outputs(resp, out)
+        except OSError as exc:                 # never lose a finished run: write it elsewhere and say where
+            import tempfile
+
+            fallback = Path(tempfile.mkdtemp(prefix="benchsuite-run-"))
+            summary["outputs"] = _write_outputs(resp, fallback)
+            console(stderr=True).print(f"warning: --out {out}: {exc.strerror or exc}; the run's files are in {fallback}",
+                                       highlight=False)
     if args.json:
         print(json.dumps(summary, default=float))
     else:
@@ -147,6 +158,7 @@ def cmd_flutter(args) -> int:
     case, solver_cls, solver_settings = setup_from_args(args)
     reg = registry()
     scheme, n = scheme_and_n(args, case)
+    check_cache_dir()
     flow = make_solver(case, solver_cls.name, solver_settings, reg)
     con = console(stderr=True)
     quiet = args.json

@@ -6,12 +6,14 @@ import json
 from pathlib import Path
 
 from benchsuite import report, sweep
-from benchsuite.cli.common import add_case_store_arguments, canonical_command, command_line, console
+from benchsuite.cli.common import (DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
+                                   check_cache_dir, command_line, console, output_dir)
 from benchsuite.config import setting
 from benchsuite.errors import ExitCode
 from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
+from benchsuite.sweep.estimate import plan_sweep
 from benchsuite.sweep import DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
 
 
@@ -35,6 +37,7 @@ def add_cli(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Dask scheduler (default: a local cluster)")
     p.add_argument("--no-report", action="store_true", help="do not write the reports at the end")
+    p.add_argument("--dry-run", action="store_true", help="print the plan (units, stored ones, estimated time) and stop")
     p.add_argument("--force", action="store_true", help="recompute every unit, ignoring stored results")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
@@ -57,13 +60,28 @@ def cmd_sweep(args) -> int:
     plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
                      tables=args.tables, periods=args.periods, solver_settings=solver_settings,
                      stability=_stability_overrides(args), search_start=args.search_start)
-    results = Path(setting("results", args.results, "results"))
-    reports = Path(setting("reports", args.reports, "reports"))
+    results = output_dir(setting("results", args.results, DEFAULT_RESULTS), "--results")
+    reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
+    check_cache_dir()
     kind = setting("executor", args.executor, "dask" if args.scheduler else "process")
     executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)
     store = ResultsStore(results)
     command = command_line(canonical_command("sweep", args))
     err = console(stderr=True)
+    planned = plan_sweep(plan, store, force=args.force)
+    workers = int(getattr(executor, "n_workers", 1) or 1)
+    if args.dry_run:
+        executor.shutdown()
+        if args.json:
+            print(json.dumps({"plan": {"needed": len(planned.needed), "stored": planned.stored,
+                                       "estimated_seconds": planned.seconds, "workers": workers,
+                                       "basis": planned.basis, "adaptive": planned.adaptive,
+                                       "units": [unit_label(c) for c in planned.needed]}}, default=float))
+        else:
+            print(planned.text(workers))
+        return ExitCode.OK
+    if not args.json:
+        err.print(planned.text(workers), highlight=False)
     try:
         outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
                             warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False))

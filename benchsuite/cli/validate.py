@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from benchsuite.cli.common import print_summary, registry
+from benchsuite.cli.common import DEFAULT_REPORTS, check_cache_dir, output_dir, print_summary, registry
+from benchsuite.config import setting
 from benchsuite.errors import ExitCode, UsageError
 
 
@@ -17,7 +18,8 @@ def add_cli(sub) -> None:
     pv = sub.add_parser("validate", help="list or run the validation studies that plugins register",
                         epilog=_study_listing(), formatter_class=argparse.RawDescriptionHelpFormatter)
     pv.add_argument("study", nargs="?", help="the study to run (none: list them)")
-    pv.add_argument("--reports", help="reports root; the study writes below it in its own folder (default: reports)")
+    pv.add_argument("--reports", help=f"reports root; the study writes below it in its own folder (default: {DEFAULT_REPORTS}/, "
+                    "a working folder; name reports/ to rebuild a committed report from its committed units)")
     pv.add_argument("--set", action="append", metavar="KEY=VALUE", help="a study option (listed by --json)")
     pv.add_argument("--force", action="store_true", help="recompute the study's stored units")
     pv.add_argument("--json", action="store_true", help="print one JSON object")
@@ -56,7 +58,9 @@ def cmd_validate(args) -> int:
 
     words = sys.argv[1:] if Path(sys.argv[0]).name == "benchsuite" else ["validate", args.study]
     command = shlex.join(["benchsuite", *words])
-    summary, ctx = run_study(study, args.reports, options, force=args.force, command=command, quiet=args.json)
+    reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
+    check_cache_dir()
+    summary, ctx = run_study(study, reports, options, force=args.force, command=command, quiet=args.json)
     out = {"study": study.name, "reports": str(ctx.out), "units_reused": ctx.reused, "units_computed": ctx.computed,
            **summary}
     if args.json:

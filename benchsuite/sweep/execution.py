@@ -51,6 +51,8 @@ class _Progress:
     def __init__(self, enabled: bool, title: str) -> None:
         self.bar = None
         self.lines = False
+        self.t0 = time.perf_counter()
+        self.eta = "-"
         if enabled:
             from rich.console import Console
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -62,14 +64,20 @@ class _Progress:
             self.bar = Progress(TextColumn("{task.description}"), BarColumn(bar_width=24),
                                 TextColumn("{task.fields[done]}/{task.fields[known]} done · {task.fields[reused]} reused · "
                                            "{task.fields[failed]} failed"),
-                                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=con, transient=True)
+                                TimeElapsedColumn(), TextColumn("ETA {task.fields[eta]}"), console=con, transient=True)
             self.bar.start()
-            self.task = self.bar.add_task(title, total=1, done=0, known=0, reused=0, failed=0)
+            self.task = self.bar.add_task(title, total=1, done=0, known=0, reused=0, failed=0, eta="-")
 
     def update(self, *, done: int, known: int, reused: int, failed: int, work_done: float, work_total: float) -> None:
+        """The ETA is the elapsed time times the work left over the work computed so far (reused units
+        are neither: they cost nothing), worked out afresh at each update, so it never freezes."""
+        from benchsuite.sweep.estimate import _duration, eta_seconds
+
+        left = eta_seconds(time.perf_counter() - self.t0, work_done, work_total)
+        self.eta = "-" if left is None else _duration(left)
         if self.bar is not None:
             self.bar.update(self.task, completed=work_done, total=max(work_total, 1e-9), done=done, known=known,
-                            reused=reused, failed=failed)
+                            reused=reused, failed=failed, eta=self.eta)
 
     def unit(self, text: str) -> None:
         """A finished unit's line (where there is no bar)."""
@@ -171,7 +179,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             meta = {**provenance(), "executor": out.executor}
             known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
             out.computed += 1
-            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: {outcome_text(payload['result'])}")
+            bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: "
+                     f"{outcome_text(payload['result'])} · ETA {bar.eta}")
         else:
             err = error or (payload.get("error") if isinstance(payload, dict) else repr(payload))
             detail = payload.get("traceback", "") if isinstance(payload, dict) else ""

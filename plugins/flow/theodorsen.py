@@ -249,6 +249,10 @@ class Theodorsen(FlowSolver):
             self.counters.pseudo_iterations += 1
         return F
 
+    def step_seconds(self) -> float | None:
+        """About 3e-5 s a step with a scheme's own work (20 periods at N = 100 in well under 0.1 s)."""
+        return 3e-5
+
     def checkpoint(self):
         return (self.q.copy(), self.qd.copy(), self.z.copy(),
                 None if self.z_prev is None else self.z_prev.copy(), self.nsteps)

@@ -94,6 +94,7 @@ from numpy.typing import NDArray
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver, RunSetup, Setting
 from benchsuite.hookspecs import hookimpl
+from benchsuite.progress import note
 from benchsuite.provenance import git_commit
 from benchsuite_plugins.flow.euler2d import cache_dir, code_digest
 from benchsuite_plugins.flow.euler2d.mesh import AIRFOILS, LEVELS, make_mesh
@@ -171,10 +172,18 @@ class Euler2D(FlowSolver):
             raise BenchsuiteError(f"euler2d: case {case.name!r} names no airfoil (known: {', '.join(AIRFOILS)})")
         if case.structure.get("kind", "typical-section") != "typical-section" or "a" not in case.structure:
             raise BenchsuiteError(f"euler2d: case {case.name!r} is not a typical section with an elastic axis 'a'")
+        t0 = time.perf_counter()
         mesh = make_mesh(case.airfoil, self.settings["mesh"], self._far_field)
+        note(f"euler2d: {case.airfoil} {mesh.level} mesh, {mesh.ni} x {mesh.nj} cells ({time.perf_counter() - t0:.1f} s)")
         self.x_ea = 0.5 * (1.0 + float(case.structure["a"]))
+        t0 = time.perf_counter()
         self._setup(mesh, mach)
-        self.steady_state()
+        note(f"euler2d: kernels and {len(self.mg.levels)} multigrid levels set up ({time.perf_counter() - t0:.1f} s; "
+             "Taichi compiles each kernel at its first call, cached after)")
+        info = self.steady_state()
+        note(f"euler2d: steady state at M {mach:g}: cl {info['cl']:+.4f}, cd {info['cd']:.5f}, "
+             + ("from the cache" if info.get("cached") else
+                f"{info['iterations']} iterations, residual drop {info['residual_drop']:.1e}, {info['wall_time_s']:.1f} s"))
 
     def start(self, run: RunSetup) -> NDArray:
         if self.kernels is None:
@@ -217,6 +226,12 @@ class Euler2D(FlowSolver):
         m = token["motion"]
         self.mg.set_motion(m["theta"], m["theta_dot"], (m["vx"], m["vy"]), m["x_ea"])
         k.primitives(0, 0.0)
+
+    def step_seconds(self) -> float | None:
+        """0.22 s a physical step on the coarse mesh (the main job's mean: 18.5 multigrid cycles at the
+        default ``pseudo_tol``, 2-vCPU AMD EPYC guest, at d906e2d); the finer levels scaled by their
+        cells (4x, 16x): an estimate, their cycles a step differ."""
+        return 0.22 * {"coarse": 1.0, "medium": 4.0, "fine": 16.0}[self.settings["mesh"]]
 
     def describe(self) -> str:
         s = self.settings
@@ -326,6 +341,8 @@ class Euler2D(FlowSolver):
                 )
             if r <= s["steady_drop"] * r0:
                 return it, r, r0
+            if it % 500 == 0:
+                note(f"euler2d: steady state, iteration {it}: residual drop {r / r0:.2e} (target {s['steady_drop']:.0e})")
         raise FlowDivergedError(
             f"euler2d: steady state reached a residual drop of {r / r0:.2e} in {it} iterations, "
             f"not {s['steady_drop']:.0e} (raise steady_max_iter or lower steady_drop)"
