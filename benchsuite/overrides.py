@@ -70,7 +70,7 @@ def setup_from_args(args) -> tuple[Case, Any, dict]:
     ``--set`` name (the case: flag > ``BENCHSUITE_CASE`` > ``[tool.benchsuite]`` > the command's default)."""
     reg = default_registry()
     case = resolve_case(args.case or setting("case", None, getattr(args, "case_default", "isogai-a")), reg)
-    solver_name = args.solver or case.default_solver
+    solver_name = args.solver or getattr(args, "solver_default", None) or case.default_solver
     solver_cls = reg.solver(solver_name)
     case, solver_settings = apply_overrides(case, solver_cls, args.set or [])
     return case, solver_cls, solver_settings

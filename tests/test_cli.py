@@ -164,8 +164,9 @@ def test_environment_setting_precedence(monkeypatch, capsys):
 
 
 def test_order_subcommand(capsys):
+    """``order`` defaults to the case every other command defaults to, on the linear solver."""
     rc, d = run_json(capsys, "order", "--schemes", "hlm4,ca-rk", "--n-list", "50,100")
-    assert rc == 0 and d["case"] == "typical-section"
+    assert rc == 0 and d["case"] == "isogai-a" and d["solver"] == "theodorsen"
     got = {r["scheme"]: r["observed_order"] for r in d["orders"]}
     assert abs(got["hlm4"] - 4) < 0.3 and abs(got["ca-rk"] - 1) < 0.3
 

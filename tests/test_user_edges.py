@@ -187,3 +187,40 @@ def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():
     assert eta_seconds(10.0, 0.0, 5.0) is None            # nothing computed yet: no estimate, not a guess
     assert eta_seconds(10.0, 1.0, 4.0) == pytest.approx(30.0)
     assert eta_seconds(10.0, 4.0, 4.0) == 0.0
+
+
+# -- help and defaults ---------------------------------------------------------------------------------
+def test_help_says_what_each_option_is_and_where_keys_are_listed(capsys):
+    from benchsuite.cli import build_parser
+
+    helps = {}
+    for command in ("list", "run", "sweep"):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args([command, "--help"])
+        helps[command] = " ".join(capsys.readouterr().out.split())
+    assert "what to list" in helps["list"] and "print one JSON object" in helps["list"]
+    assert "speed index V* = U / (b omega_alpha sqrt(mu)) of the run" in helps["run"]
+    for command in ("run", "sweep"):
+        assert "benchsuite list solvers" in helps[command]
+    assert "out/reports/, a working folder" in helps["sweep"]
+
+
+def test_a_mistyped_subcommand_gets_the_closest_one(capsys):
+    err = _one_line_error(capsys, "lsit")
+    assert "did you mean 'list'?" in err
+
+
+def test_the_linear_case_run_on_its_defaults_decays(capsys):
+    import json
+
+    assert main(["run", "--case", "typical-section", "--json"]) == ExitCode.OK
+    d = json.loads(capsys.readouterr().out)
+    assert d["status"] == "ok" and d["growth_rate"] < 0
+
+
+def test_tables_in_a_log_are_not_cut_to_eighty_columns():
+    out = subprocess.run([sys.executable, "-m", "benchsuite.cli", "list", "schemes"], capture_output=True, text=True,
+                         env={**os.environ, "COLUMNS": ""})
+    assert out.returncode == 0
+    assert max(len(line) for line in out.stdout.splitlines()) > 80
+    assert "Runge-Kutta" in out.stdout or "RK4" in out.stdout

@@ -61,10 +61,26 @@ def check_cache_dir() -> Path:
         raise UsageError(f"the cache directory: {exc}") from None
 
 
+#: ``--set``'s help, where every command has it: what the keys are and where they are listed.
+SET_HELP = ("override a setting (repeatable): a flow solver's (listed by `benchsuite list solvers`), a case key "
+            "(mach, vstar, periods, n_per_period, flutter_frequency) or a [structure] key of the case file; "
+            "solver., case. or structure. prefixes disambiguate")
+
+
 class Parser(argparse.ArgumentParser):
-    """An argparse parser whose own errors are a :class:`~benchsuite.errors.UsageError` (one line, exit 2)."""
+    """An argparse parser whose own errors are a :class:`~benchsuite.errors.UsageError` (one line, exit 2),
+    a mistyped subcommand with the closest one."""
 
     def error(self, message):  # argparse's own errors: one line, exit 2
+        import difflib
+        import re
+
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            choices = re.findall(r"'([^']*)'", m.group(2))
+            close = difflib.get_close_matches(m.group(1), choices, n=1)
+            if close:
+                message += f"; did you mean {close[0]!r}?"
         raise UsageError(f"{self.prog}: {message}")
 
 
@@ -72,7 +88,10 @@ def console(stderr: bool = False):
     """A rich console on stdout (tables) or stderr (progress, warnings, errors) that wraps nothing."""
     from rich.console import Console
 
-    return Console(stderr=stderr, soft_wrap=True)
+    con = Console(stderr=stderr, soft_wrap=True)
+    if not con.is_terminal:     # a log or a pipe: rich would cut tables to 80 columns
+        con = Console(stderr=stderr, soft_wrap=True, width=max(con.width, 200))
+    return con
 
 
 def registry():
@@ -165,7 +184,7 @@ def add_common(p: argparse.ArgumentParser, scheme: bool = True) -> None:
         p.add_argument("--scheme", default=None, help="coupling scheme (default: hlm4)")
     p.add_argument("--n-per-period", type=positive(int, "--n-per-period"), help="steps per flutter period N (default: the case's)")
     p.add_argument("--periods", type=positive(float, "--periods"), help="flutter periods to simulate (default: the case's)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=SET_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
 
 

@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from benchsuite.cli.common import (LazyProgress, add_common, check_cache_dir, console, output_dir, positive, print_summary,
+from benchsuite.cli.common import (SET_HELP, LazyProgress, add_common, check_cache_dir, console, output_dir, positive, print_summary,
                                    registry, scheme_and_n)
 from benchsuite.errors import ExitCode, UsageError
 from benchsuite.overrides import setup_from_args
@@ -16,13 +16,15 @@ from benchsuite.overrides import setup_from_args
 def add_cli(sub) -> None:
     """Register ``list``, ``run``, ``flutter`` and ``order`` on the top-level parser's subparsers."""
     pl = sub.add_parser("list", help="list registered schemes, flow solvers and cases")
-    pl.add_argument("kind", nargs="?", choices=["schemes", "solvers", "cases"])
-    pl.add_argument("--json", action="store_true")
+    pl.add_argument("kind", nargs="?", choices=["schemes", "solvers", "cases", "studies"],
+                    help="what to list (default: schemes, solvers and cases)")
+    pl.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
     pl.set_defaults(func=cmd_list)
 
     pr = sub.add_parser("run", help="one coupled simulation")
     add_common(pr)
-    pr.add_argument("--vstar", type=positive(float, "--vstar"), help="flutter speed index (default: the case's)")
+    pr.add_argument("--vstar", type=positive(float, "--vstar"),
+                    help="speed index V* = U / (b omega_alpha sqrt(mu)) of the run (default: the case's)")
     pr.add_argument("--out", help="write the time history (CSV) and a plot (PNG) to this directory")
     pr.set_defaults(func=cmd_run)
 
@@ -32,16 +34,16 @@ def add_cli(sub) -> None:
     pf.set_defaults(func=cmd_flutter)
 
     po = sub.add_parser("order", help="observed order of accuracy against a linear solver's exact solution")
-    po.add_argument("--case", help="registered case name or case TOML (default: typical-section)")
-    po.add_argument("--solver", help="a linear flow solver (default: the case's)")
+    po.add_argument("--case", help="registered case name or case TOML (default: isogai-a)")
+    po.add_argument("--solver", help="a linear flow solver with an exact solution (default: theodorsen)")
     po.add_argument("--schemes", default="all", help="all or a comma-separated list")
     po.add_argument("--n-list", default="50,100,200,400", help="N values of the fit")
     po.add_argument("--vstar-fraction", type=positive(float, "--vstar-fraction"), default=0.9,
                     help="V* as a fraction of the reference flutter speed")
     po.add_argument("--periods", type=positive(float, "--periods"), help="periods of each run (default 4)")
-    po.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting")
+    po.add_argument("--set", action="append", metavar="KEY=VALUE", help=SET_HELP)
     po.add_argument("--json", action="store_true")
-    po.set_defaults(func=cmd_order, case_default="typical-section")
+    po.set_defaults(func=cmd_order, solver_default="theodorsen")
 
 
 def cmd_list(args) -> int:
@@ -56,6 +58,9 @@ def cmd_list(args) -> int:
             if kind == "schemes":
                 rows.append({"name": name, "order": obj.order, "fluid_solves_per_step": obj.fluid_solves_per_step,
                              "history": obj.history, "description": obj.description})
+            elif kind == "studies":
+                rows.append({"name": name, "solver": obj.solver, "out": obj.out, "cost": obj.cost,
+                             "description": obj.description})
             elif kind == "solvers":
                 rows.append({"name": name, "settings": {k: s.default for k, s in obj.settings_spec.items()},
                              "description": obj.description})

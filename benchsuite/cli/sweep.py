@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from benchsuite import report, sweep
-from benchsuite.cli.common import (DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
+from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
                                    check_cache_dir, command_line, console, output_dir)
 from benchsuite.config import setting
 from benchsuite.errors import ExitCode
@@ -39,7 +39,7 @@ def add_cli(subparsers) -> None:
     p.add_argument("--no-report", action="store_true", help="do not write the reports at the end")
     p.add_argument("--dry-run", action="store_true", help="print the plan (units, stored ones, estimated time) and stop")
     p.add_argument("--force", action="store_true", help="recompute every unit, ignoring stored results")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a case or solver setting (repeatable)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help=SET_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
     p.set_defaults(func=cmd_sweep)
 
