@@ -144,10 +144,11 @@ def _write_outputs(resp, out: Path) -> list[str]:
     fig, axes = plt.subplots(resp.q.shape[1], 1, sharex=True, figsize=(7, 2.2 * resp.q.shape[1]))
     for i, ax in enumerate(list(axes) if resp.q.shape[1] > 1 else [axes]):
         ax.plot(resp.t / resp.period, resp.q[:, i], lw=1)
-        ax.set_ylabel(resp.dof_names[i] if resp.dof_names else f"q{i + 1}")
+        name = resp.dof_names[i] if resp.dof_names else f"q{i + 1}"
+        ax.set_ylabel(f"{name} ({'rad' if name in ('alpha', 'pitch', 'theta') else '–'})")
         ax.grid(alpha=0.3)
     axes_last = axes[-1] if resp.q.shape[1] > 1 else axes
-    axes_last.set_xlabel("t / T_flutter")
+    axes_last.set_xlabel("t / T_flutter (flutter periods)")
     fig.suptitle(f"{resp.case} · {resp.solver} · {resp.scheme} · N = {resp.n_per_period} · V* = {resp.vstar:.4g} ({resp.status})")
     fig.tight_layout()
     png = out / f"{stem}.png"

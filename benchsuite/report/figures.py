@@ -36,17 +36,28 @@ def _figure_error(t: dict) -> tuple[str, str]:
     return "relative_error", "V*_ref"
 
 
+#: twenty distinct colours (tab20's dark shades, then its light ones) and ten markers: fourteen schemes,
+#: or a third party's twentieth, each get a colour and a marker of their own
+_COLOURS = [f"tab20:{i}" for i in (*range(0, 20, 2), *range(1, 20, 2))]
+_MARKERS = "osD^v<>pPX"
+
+
 def _series_style(k: int) -> dict:
-    """Line style of the ``k``-th scheme: the ten default colours, then again with another marker and
-    dash (fourteen schemes would otherwise share colours: ca-rk and ia-rk both blue)."""
-    return dict(color=f"C{k % 10}", marker="osD^v"[(k // 10) % 5], ls=("-", "--", "-.", ":")[(k // 10) % 4])
+    """Line style of the ``k``-th scheme: its own colour and marker up to twenty schemes, then the same
+    again with another dash."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    colour = cmap(int(_COLOURS[k % 20].split(":")[1]))
+    return dict(color=colour, marker=_MARKERS[(k + k // 10) % 10], ls=("-", "--", "-.", ":")[(k // 20) % 4])
 
 
 def _loglog_errors(plt, series: dict[str, list[tuple[float, float]]], xtol: float, xlabel: str, ylabel: str,
-                   title: str, path: Path, noise: float | None = None) -> Path:
+                   title: str, path: Path, noise: float | None = None, xticks: list | None = None) -> Path:
     """One log-log figure of flutter-speed errors, a line per scheme, with the root tolerance and, where
-    the errors are against the solver's own converged value, that value's uncertainty (``noise``)."""
-    fig, ax = plt.subplots(figsize=(8.0, 4.5))
+    the errors are against the solver's own converged value, that value's uncertainty (``noise``);
+    ``xticks``: label these x values (the N used) rather than the decades alone."""
+    fig, ax = plt.subplots(figsize=(8.0 + 0.15 * max(0, len(series) - 8), 4.5), layout="constrained")
     for k, (s, pts) in enumerate(series.items()):
         if pts:
             x, y = zip(*pts)
@@ -54,23 +65,30 @@ def _loglog_errors(plt, series: dict[str, list[tuple[float, float]]], xtol: floa
     ax.axhline(xtol, color="0.5", ls=":", lw=0.8, label="root tolerance")
     if noise is not None:
         ax.axhline(noise, color="0.3", ls="--", lw=0.8, label="own value's uncertainty")
+    if xticks:
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xticks(sorted(set(xticks)), [str(x) for x in sorted(set(xticks))])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)  # beside, not over, the lines
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,  # beside, not over, the lines
+              ncols=1 if len(series) <= 16 else 2)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
     saved = _savefig(fig, path)
     plt.close(fig)
     return saved
 
 
 def _grid(n: int):
+    """Panels for ``n`` schemes, two a row, laid out so that the figure's title and the panels' titles
+    never overlap (constrained layout)."""
     import matplotlib.pyplot as plt
 
     cols = 2 if n > 1 else 1
-    rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 2.3 * rows), squeeze=False)
+    rows = max(1, math.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.2 * cols, 2.4 * rows + 0.6), squeeze=False, layout="constrained")
     flat = list(axes.ravel())
     for ax in flat[n:]:
         ax.axis("off")
@@ -113,20 +131,20 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
         return
     i = _pitch_index(r.result.get("dof_names", []))
     good = next((ok_record(e[3]) for e in by_n.get(ss.scan.limit, []) if e[0] == label), None)
-    curves = [(good, "0.6", 0.8, f"N = {ss.scan.limit} (passes)")] if good is not None else []
-    curves.append((r, "C3", 0.9, f"N = {ss.scan.below}"))
+    curves = [(good, "0.45", 1.0, f"N = {ss.scan.limit} (passes)", "--")] if good is not None else []
+    curves.append((r, "C3", 0.9, f"N = {ss.scan.below} (fails)", "-"))
     t0 = None
-    for rec_, color, lw, lab in curves:
+    for rec_, color, lw, lab, ls in curves:
         a = rec_.arrays()
         t, y = a["t"] / period, a["q"][:, i]
         if envelope:
             spp = (len(t) - 1) / max(t[-1], 1e-300)
             t, y = _envelope(t, y, spp)
-            ax.semilogy(t, np.maximum(y, 1e-300), lw=lw, color=color, label=lab)
+            ax.semilogy(t, np.maximum(y, 1e-300), lw=lw, color=color, ls=ls, label=lab)
             if rec_ is r:
                 t0 = (t, y)
         else:
-            ax.plot(t, y, lw=lw, color=color, label=lab)
+            ax.plot(t, y, lw=lw, color=color, ls=ls, label=lab)
     sigma_c = ss.conv.get(label, (None, None))[0]
     if envelope and t0 is not None and sigma_c is not None and len(t0[0]):
         tt = t0[0]
@@ -139,8 +157,17 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
     short = ("diverged" if r.result["status"] != "ok" else "σ too high" if "above the band" in why
              else "over-damped" if "below the band" in why else why)
     ax.set_title(f"{s}: N = {ss.scan.below} at {label}: {short}", fontsize=9)
-    ax.set_ylabel("|α| envelope" if envelope else "α (rad)")
+    ax.set_ylabel("|α| envelope (rad)" if envelope else "α (rad)")
     ax.legend(fontsize=7, loc="best")
+
+
+def _has_failing_run(ss) -> bool:
+    by_n = {n: entries for n, entries, _ in ss.trail}
+    return ss.scan.below is not None and bool(by_n.get(ss.scan.below))
+
+
+def _no_curve(ss) -> str:
+    return f"stable at every N tried, from N = {ss.scan.grid[0]}" if ss.status == "done" else f"no limit: {ss.status}"
 
 
 def _symlog_ticks(linthresh: float, top: float) -> list[float]:
@@ -194,9 +221,8 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7, loc="upper left")
         for ax in axes[-2:]:
-            ax.set_xlabel("t / T_f")
+            ax.set_xlabel("t / T_f (flutter periods)")
         fig.suptitle(f"{case} · {solver}: pitch at V* = {an.vstar0:.5g}, several N", fontsize=11)
-        fig.tight_layout()
         files.append(_savefig(fig, out / "responses.png"))
         plt.close(fig)
 
@@ -207,7 +233,7 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
         files.append(_loglog_errors(plt, series, plan["search"]["xtol"], "N (steps per flutter period)",
                                     f"|V*_f / {against} - 1|", f"{case} · {solver}: convergence of the flutter speed",
                                     out / "convergence.png",
-                                    t["own_uncertainty"] if err == "error_vs_converged" else None))
+                                    t["own_uncertainty"] if err == "error_vs_converged" else None, xticks=list(ns)))
 
     if "cost" in plan["tables"] and an.flutter:
         cost = {(r["scheme"], r["n_per_period"]): r for r in t["cost"]}
@@ -227,15 +253,21 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
 
     if "stability" in plan["tables"] and an.stability:
         # Fig. 7: the response just below each scheme's limit, as it is and as its envelope on a log scale
+        # a scheme with no failing N has no curve to show: it is named under the figure, not given an empty panel
+        shown = {s: ss for s, ss in an.stability.items() if _has_failing_run(ss)}
+        quiet = [f"{s} ({_no_curve(ss)})" for s, ss in an.stability.items() if s not in shown]
         for name, envelope in (("unstable.png", False), ("unstable_envelope.png", True)):
-            fig, axes = _grid(len(an.stability))
-            for ax, (s, ss) in zip(axes, an.stability.items()):
+            fig, axes = _grid(max(len(shown), 1))
+            for ax, (s, ss) in zip(axes, shown.items()):
                 _stability_panel(ax, s, ss, period, envelope)
+            if not shown:
+                axes[0].axis("off")
             for ax in axes[-2:]:
-                ax.set_xlabel("t / T_f")
+                ax.set_xlabel("t / T_f (flutter periods)")
             what = "pitch envelope (max |α| over half a period)" if envelope else "pitch"
             fig.suptitle(f"{case} · {solver}: {what} at the N just below each scheme's stability limit", fontsize=11)
-            fig.tight_layout()
+            if quiet:
+                fig.supxlabel("no failing N to show: " + "; ".join(quiet), fontsize=8, wrap=True)
             files.append(_savefig(fig, out / name))
             plt.close(fig)
     return files
