@@ -96,3 +96,29 @@ def test_a_nonlinear_scheme_is_told_apart():
     flow = make_solver(case, "theodorsen")
     m = one_step_map(case, flow, Saturating, 40, 0.3)
     assert not m.linear and m.residual > LINEAR_RTOL
+
+
+def test_the_sweeps_stability_limit_is_the_spectral_one_for_every_scheme(tmp_path, isogai):
+    """The sweep's run-based stability limit (the sub-critical run bounded, the paper's sense) against
+    the exact check: at every N its scan tested, each scheme's verdict is ``rho(T) < 1``, so its limit
+    is where the spectral radius crosses one (isogai-a on theodorsen: all fourteen schemes agree)."""
+    from benchsuite.executors import SerialExecutor
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan, run_sweep
+
+    case, flow, v = isogai
+    reg = default_registry()
+    plan = make_plan(case, "theodorsen", "all", [40, 75, 100, 200], tables="stability")
+    out = run_sweep(plan, ResultsStore(tmp_path), SerialExecutor())
+    disagree = []
+    for scheme, ss in out.analysis.stability.items():
+        assert ss.bounded_status == "done", scheme
+        cls = reg.scheme(scheme)
+        for n, label, vv, cfg, rec, passed, why in ss.bounded_trail:
+            assert vv == pytest.approx(v)
+            rho = one_step_map(case, flow, cls, n, vv).spectral_radius
+            if passed != (rho < 1.0):
+                disagree.append(f"{scheme} N={n}: run {'bounded' if passed else why}, rho = {rho:.6f}")
+        limit, below, _ = ss.stability()
+        assert limit is not None and one_step_map(case, flow, cls, limit, v).spectral_radius < 1.0
+    assert not disagree, "\n".join(disagree)

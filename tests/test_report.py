@@ -45,7 +45,7 @@ def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):
             "unstable.png", "accuracy_cost.png", "convergence.png"} <= names
     md = (d / "report.md").read_text()
     assert "Produced by: `benchsuite report" in md
-    for what in ("Git commit:", "Date:", "cores", "Machine:", "Stability limits", "Table 1", "Table 2"):
+    for what in ("Git commit:", "Date:", "cores", "Machine:", "Stability and accuracy limits", "Table 1", "Table 2"):
         assert what in md
     import pandas as pd
 
@@ -81,8 +81,9 @@ def test_published_limits_are_printed_beside_the_measured_ones(stored, tmp_path)
     data = report.collect(dataclasses.replace(out.analysis, plan=plan))
     report.write_reports(data, tmp_path)
     md = (tmp_path / CASE / "theodorsen" / "report.md").read_text()
-    assert "| scheme | smallest stable N | just below | why it fails just below | published |" in md
-    section = md.split("## Stability limits")[1].split("\n## ")[0]
+    assert ("| scheme | stability limit (growing mode just below) | accuracy limit | just below | "
+            "why it fails accuracy just below | published |") in md
+    section = md.split("## Stability and accuracy limits")[1].split("\n## ")[0]
     rows = {line.split("|")[1].strip(): line.split("|")[-2].strip() for line in section.splitlines()
             if line.startswith("| hlm2 ") or line.startswith("| ealm4 ")}
     assert rows == {"hlm2": "about 30", "ealm4": "—"}
@@ -236,3 +237,26 @@ def test_the_own_converged_value_is_the_median_of_the_most_certain_estimates(sto
     assert report.own_uncertainty(data, []) == pytest.approx(5e-3 / 2.41)
     monkeypatch.setattr(estimates, "converged_estimates", lambda rows, xtol: {"a": (2.40, 0.0, "extrapolated")})
     assert report.own_uncertainty(data, []) == pytest.approx(report.resolution(data.plan["search"]["xtol"]))
+
+
+def test_orders_are_fitted_only_where_the_error_is_asymptotic():
+    """Made-up errors: a clean fourth-order series gives 4.00; one whose error changes sign at the fine
+    end (IALM2 on typical-section between N = 200 and 600) fits only its same-sign, shrinking part, and
+    where that is pre-asymptotic (local orders 5.3 and 3.1, as IALM4's) says so; errors within ten
+    times the resolution (1e-8 * 0.2) are left out."""
+    from benchsuite.report.estimates import observed_orders, order_text, orders_asymptotic
+
+    def rows(scheme, pairs):
+        return [{"scheme": scheme, "n_per_period": n, "relative_error": e, "below_stability_limit": False}
+                for n, e in pairs]
+
+    clean = rows("clean", [(n, 3.0 * n**-4.0) for n in (10, 20, 40, 80)])
+    flips = rows("flips", [(40, 2e-3), (100, 3e-4), (200, 4e-5), (600, -2e-6), (1800, -2.5e-7)])
+    pre = rows("pre", [(40, 1e-2), (80, 1e-2 / 2**5.3), (160, 1e-2 / 2**5.3 / 2**3.1)])
+    tiny = rows("tiny", [(40, 1e-6), (80, 1e-7), (160, 1.5e-8), (320, 1e-9)])
+    all_rows = clean + flips + pre + tiny
+    orders, asym = observed_orders(all_rows, 1e-8), orders_asymptotic(all_rows, 1e-8)
+    assert orders["clean"] == pytest.approx(4.0) and asym["clean"] is True
+    assert orders["flips"] is None            # two of one sign at the fine end: no three-point fit
+    assert asym["pre"] is False and order_text(orders["pre"], asym["pre"]).endswith("(pre-asymptotic)")
+    assert orders["tiny"] is None             # 1e-9 is below ten times the resolution

@@ -224,3 +224,16 @@ def test_tables_in_a_log_are_not_cut_to_eighty_columns():
     assert out.returncode == 0
     assert max(len(line) for line in out.stdout.splitlines()) > 80
     assert "Runge-Kutta" in out.stdout or "RK4" in out.stdout
+
+
+def test_a_flutter_error_below_the_search_resolution_is_not_a_measured_zero(capsys):
+    """`benchsuite flutter` started at the exact reference: the error is reported with the search's
+    resolution (1e-8, the sweep's and now everyone's), and below it as "< 1e-08", never a bare 0."""
+    import json
+
+    rc = main(["flutter", "--case", "typical-section", "--scheme", "hlm4", "--n-per-period", "400", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc == ExitCode.OK and d["relative_error_resolution"] == 1e-8
+    e = d["relative_error"]
+    assert d["relative_error_text"] == ("< 1e-08" if abs(e) < 1e-8 else f"{e:+.3e}")
+    assert e != 0.0

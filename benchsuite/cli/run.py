@@ -193,7 +193,14 @@ def cmd_flutter(args) -> int:
         out["reference_flutter_speed_index"], out["reference_flutter_frequency"] = vref, wref
         out["reference_source"] = src
         if res.flutter_speed_index is not None:
-            out["relative_error"] = res.flutter_speed_index / vref - 1.0
+            # the root is known to the search's tolerance: an error below it is reported as such, never
+            # as a zero (or any digits) the search did not resolve
+            from benchsuite.flutter import DEFAULT_SEARCH
+
+            e, tol = res.flutter_speed_index / vref - 1.0, DEFAULT_SEARCH["xtol"]
+            out["relative_error"] = e
+            out["relative_error_resolution"] = tol
+            out["relative_error_text"] = f"< {tol:g}" if abs(e) < tol else f"{e:+.3e}"
     if args.json:
         print(json.dumps(out, default=float))
     else:

@@ -59,5 +59,6 @@ def ok_record(rec: Any) -> Record | None:
 
 
 def stability_limits(data: SweepData) -> dict[str, int | None]:
-    """Each scheme's smallest stable N, for the schemes whose scan is done (``None``: stable at no N tried)."""
-    return {s: ss.scan.limit for s, ss in data.analysis.stability.items() if ss.status == "done"}
+    """Each scheme's accuracy limit (the N from which its runs agree with the converged response), for the
+    schemes whose scan is done (``None``: at no N tried): the convergence table marks the roots below it."""
+    return {s: ss.accuracy()[0] for s, ss in data.analysis.stability.items() if ss.status == "done"}

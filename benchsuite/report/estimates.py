@@ -3,6 +3,8 @@ speed and its uncertainty, observed orders, the search's resolution, and the gro
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from benchsuite.convergence import difference_order
@@ -102,30 +104,66 @@ def resolution(xtol: float) -> float:
     return 0.2 * xtol
 
 
+#: An error is "well above" the resolution, for an order fit, beyond this multiple of it.
+ORDER_RESOLUTION_FACTOR = 10.0
+#: The two local orders of a three-point fit agree within this fraction where the range is asymptotic.
+ASYMPTOTIC_SPREAD = 0.25
+
+
+def _order_points(rows: list[dict], scheme: str, xtol: float) -> list[tuple[int, float]]:
+    """The three finest N (or fewer) whose errors are of one sign, well above the resolution
+    (``ORDER_RESOLUTION_FACTOR`` times it), shrinking as N grows and not below the limit."""
+    floor = ORDER_RESOLUTION_FACTOR * resolution(xtol)
+    pts = sorted((r["n_per_period"], r["relative_error"]) for r in rows if r["scheme"] == scheme
+                 and r["relative_error"] is not None and abs(r["relative_error"]) > floor
+                 and not r["below_stability_limit"])
+    run: list[tuple[int, float]] = []
+    for n, e in reversed(pts):                      # finest first
+        if run and ((e > 0) != (run[0][1] > 0) or abs(e) <= abs(run[-1][1])):
+            break                                   # a sign change, or an error that does not shrink with N
+        run.append((n, e))
+    return run[:3]
+
+
 def observed_orders(rows: list[dict], xtol: float) -> dict[str, float | None]:
     """Slope of ``log |error|`` against ``log(1/N)`` per scheme, at the fine end of the N list.
 
-    The fit takes the three finest N whose errors are resolved (above :func:`resolution`; none below
-    the scheme's stability limit) and of one sign: an error that changes sign between two N is not in
-    its asymptotic range there.  ``None`` where there are not three such N.
-    """
+    The fit takes the three finest N whose errors are of one sign, shrink with N and lie well above
+    :func:`resolution` (ten times it; none below the scheme's accuracy limit): an error that changes
+    sign, or stops shrinking, is not in its asymptotic range there.  ``None`` where there are not three
+    such N; :func:`orders_asymptotic` says whether the fit's two local orders agree."""
     out: dict[str, float | None] = {}
     for scheme in dict.fromkeys(r["scheme"] for r in rows):
-        pts = sorted((r["n_per_period"], r["relative_error"]) for r in rows if r["scheme"] == scheme
-                     and r["relative_error"] is not None and abs(r["relative_error"]) > resolution(xtol)
-                     and not r["below_stability_limit"])
-        run: list[tuple[int, float]] = []
-        for n, e in reversed(pts):
-            if run and (e > 0) != (run[0][1] > 0):
-                break
-            run.append((n, e))
-        run = run[:3]
+        run = _order_points(rows, scheme, xtol)
         if len(run) >= 3:
             n, e = np.array([(a, abs(b)) for a, b in run], float).T
             out[scheme] = float(-np.polyfit(np.log(n), np.log(e), 1)[0])
         else:
             out[scheme] = None
     return out
+
+
+def orders_asymptotic(rows: list[dict], xtol: float) -> dict[str, bool | None]:
+    """Per scheme, whether its observed order comes from the asymptotic range: the local orders
+    ``log(e_i / e_i+1) / log(N_i+1 / N_i)`` of the fit's two intervals agree within
+    ``ASYMPTOTIC_SPREAD`` of their size (``None`` where no order is fitted)."""
+    out: dict[str, bool | None] = {}
+    for scheme in dict.fromkeys(r["scheme"] for r in rows):
+        run = sorted(_order_points(rows, scheme, xtol))
+        if len(run) < 3:
+            out[scheme] = None
+            continue
+        (n1, e1), (n2, e2), (n3, e3) = [(a, abs(b)) for a, b in run]
+        p1, p2 = math.log(e1 / e2) / math.log(n2 / n1), math.log(e2 / e3) / math.log(n3 / n2)
+        out[scheme] = abs(p1 - p2) <= ASYMPTOTIC_SPREAD * max(abs(p1), abs(p2))
+    return out
+
+
+def order_text(order: float | None, asymptotic: bool | None) -> str:
+    """An observed order as the tables print it: ``—``, ``4.00``, or ``5.3 (pre-asymptotic)``."""
+    if order is None or not math.isfinite(order):
+        return "—"
+    return f"{order:.2f}" if asymptotic is not False else f"{order:.2g} (pre-asymptotic)"
 
 
 def difference_orders(rows: list[dict], tol: float) -> dict[str, tuple[float | None, float | None]]:

@@ -265,7 +265,7 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
             for ax in axes[-2:]:
                 ax.set_xlabel("t / T_f (flutter periods)")
             what = "pitch envelope (max |α| over half a period)" if envelope else "pitch"
-            fig.suptitle(f"{case} · {solver}: {what} at the N just below each scheme's stability limit", fontsize=11)
+            fig.suptitle(f"{case} · {solver}: {what} at the N just below each scheme's accuracy limit", fontsize=11)
             if quiet:
                 fig.supxlabel("no failing N to show: " + "; ".join(quiet), fontsize=8, wrap=True)
             files.append(_savefig(fig, out / name))

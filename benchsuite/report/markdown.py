@@ -10,11 +10,12 @@ from typing import Any
 import numpy as np
 
 from benchsuite.report.data import SweepData
-from benchsuite.report.estimates import CERTAINTY_WINDOW, EXTRAPOLATION_ORDERS, converged_estimates, growth_slope, resolution
+from benchsuite.report.estimates import (CERTAINTY_WINDOW, EXTRAPOLATION_ORDERS, converged_estimates, growth_slope,
+                                         order_text, resolution)
 from benchsuite.report.figures import draw_figures
 from benchsuite.report.rows import REPORT_PERIODS
 from benchsuite.report.tables import (all_tables, convergence_cell, error_cell, fmt, limit_text, markdown_table,
-                                      published_limits, wide)
+                                      published_limits, stability_cell, wide)
 from benchsuite.store import Record, atomic_write_text, git_commit, machine_info
 from benchsuite.sweep import PARASITIC_BAND, Analysis
 
@@ -32,6 +33,16 @@ def _speed_equivalent(plan: dict, an: Analysis) -> str:
             f"{100 * st['tolerance'] * s / (slope * vref):.2g} % below V_f. ")
 
 
+def stability_text(plan: dict) -> str:
+    """What the stability limit is (the paper's sense), before the accuracy criterion."""
+    st = plan["stability"]
+    return (f"The **stability limit** is the paper's: the smallest N from which the response at V\\* = "
+            f"{st['fraction']:g} V_f stays bounded over its {st['periods']:g} flutter periods (no divergence, and "
+            f"its fastest-growing identified mode does not grow, σ ≤ 0); where the run just below it grows, the "
+            f"growing mode's frequency ω tells a parasitic mode (far from ω_f) from the flutter mode. The "
+            f"**accuracy limit** asks more (below).")
+
+
 def criterion_text(plan: dict, an: Analysis) -> str:
     st = plan["stability"]
     ref = an.reference
@@ -42,7 +53,7 @@ def criterion_text(plan: dict, an: Analysis) -> str:
                            + "; ".join(f"{label}: {', '.join(names) or 'none'}" for label, names in an.conv_schemes.items()))
                 }.get(an.conv_source, "—")
     return (
-        f"A scheme is stable at N when its runs at **V\\* = {st['fraction']:g} V_f** (sub-critical) and at **V\\* = V_f** "
+        f"A scheme passes the accuracy criterion at N when its runs at **V\\* = {st['fraction']:g} V_f** (sub-critical) and at **V\\* = V_f** "
         f"(the flutter point), each {st['periods']:g} flutter periods long from the case's perturbation, both "
         f"(1) stay bounded (no divergence: max|E| < {plan['divergence_factor']:g} × its initial value) and "
         f"(2) agree in growth rate with the converged response: the identified (matrix-pencil) growth rate σ "
@@ -132,9 +143,11 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                "",
                f"Relative error against V\\*_f = {fmt(ref.get('vstar'), '.8g')} ({ref.get('source', '—')}), "
                f"and the observed order (slope of log|error| against log N over the three finest N whose "
-               f"errors are of one sign and above {resolution(plan['search']['xtol']):g}, where the roots are resolved):", "",
+               f"errors are of one sign, shrink with N and lie above {10 * resolution(plan['search']['xtol']):g}, ten "
+               f"times the roots' resolution; `pre-asymptotic` where the fit's two local orders differ by more than "
+               f"a quarter):", "",
                markdown_table(["scheme"] + [f"N={n}" for n in ns] + ["order"],
-                              [r + [fmt(t["orders"].get(r[0]), ".2f")] for r in
+                              [r + [order_text(t["orders"].get(r[0]), t["orders_asymptotic"].get(r[0]))] for r in
                                wide(t["convergence"], schemes, ns, error_cell)]),
                ""]
         own, who, how = t["self_converged"]
@@ -171,13 +184,18 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
         files.append(_csv(out / "convergence.csv", t["convergence"]))
     if "stability" in plan["tables"]:
         pub, pub_cols, pub_note = published_limits(plan)
-        md += ["## Stability limits", "", criterion_text(plan, an), "", *pub_note,
-               markdown_table(["scheme", "smallest stable N", "just below", "why it fails just below", *pub_cols],
-                              [[r["scheme"], limit_text(r), fmt(r["n_below"], "d"), r["failure_below"] or "—",
-                                *([pub.get(r["scheme"], "—")] if pub_cols else [])]
+        md += ["## Stability and accuracy limits", "", stability_text(plan), "", criterion_text(plan, an), "", *pub_note,
+               markdown_table(["scheme", "stability limit (growing mode just below)", "accuracy limit", "just below",
+                               "why it fails accuracy just below", *pub_cols],
+                              [[r["scheme"], stability_cell(r), limit_text(r), fmt(r["n_below"], "d"),
+                                r["failure_below"] or "—", *([pub.get(r["scheme"], "—")] if pub_cols else [])]
                                for r in t["stability"]]), "",
-               "Responses at the N just below each limit, at the condition that fails there (red), beside the run at "
-               "the limit (grey), the paper's Fig. 7. Every stability run and its verdict is in stability_runs.csv.", "",
+               "`*`: a tested N under the limit passes too (passing is not monotone there; the limit is the N from "
+               "which every tested N passes). The published limits are the paper's stability limits: compare them "
+               "with the stability limit.", "",
+               "Responses at the N just below each accuracy limit, at the condition that fails there (red), beside "
+               "the run at the limit (grey), the paper's Fig. 7. Every stability run and its verdicts is in "
+               "stability_runs.csv.", "",
                "![unstable responses just below the limit](unstable.png)", "",
                "The same runs as envelopes on a log scale, where a slope is a growth rate (dashed: the converged one):",
                "", "![their envelopes](unstable_envelope.png)", ""]

@@ -55,20 +55,30 @@ def stability_rows(data: SweepData) -> list[dict]:
     rows = []
     conds = [c[0] for c in an.conditions]
     for scheme, ss in an.stability.items():
-        row: dict[str, Any] = {"scheme": scheme, "status": ss.status, "stability_limit": ss.scan.limit,
-                               "n_min": ss.scan.grid[0], "n_max": ss.scan.grid[-1], "n_below": ss.scan.below,
+        acc, acc_below, acc_passing = ss.accuracy()
+        stab, stab_below, stab_passing = ss.stability()
+        row: dict[str, Any] = {"scheme": scheme, "status": ss.status, "stability_status": ss.bounded_status,
+                               "stability_limit": stab, "stability_n_below": stab_below, "stability_why_below": "",
+                               "growing_frequency_below": None, "stability_passing_below": stab_passing,
+                               "accuracy_limit": acc, "n_min": ss.scan.grid[0], "n_max": ss.scan.grid[-1],
+                               "n_below": acc_below, "accuracy_passing_below": acc_passing,
                                "failure_below": "", "runs": sum(len(e) for _, e, _ in ss.trail)}
+        for n, label, v, cfg, rec, passed, why in ss.bounded_trail:
+            if n == stab_below and passed is False:
+                r = ok_record(rec) or (rec if isinstance(rec, Record) else None)
+                row["stability_why_below"] = why
+                row["growing_frequency_below"] = r.result.get("frequency") if r is not None else None
         for label in conds:
             sc, wc = ss.conv.get(label, (None, None))
             row[f"converged_growth_rate[{label}]"] = sc
             row[f"converged_frequency[{label}]"] = wc
         by_n = {n: (entries, passed) for n, entries, passed in ss.trail}
-        if ss.scan.limit in by_n:
-            for label, v, cfg, rec, passed, why in by_n[ss.scan.limit][0]:
+        if acc in by_n:
+            for label, v, cfg, rec, passed, why in by_n[acc][0]:
                 r = ok_record(rec)
                 row[f"growth_rate_at_limit[{label}]"] = r.result.get("growth_rate") if r else None
-        if ss.scan.below in by_n:
-            why = [f"{label}: {w}" for label, v, cfg, rec, passed, w in by_n[ss.scan.below][0] if passed is False]
+        if acc_below in by_n:
+            why = [f"{label}: {w}" for label, v, cfg, rec, passed, w in by_n[acc_below][0] if passed is False]
             row["failure_below"] = "; ".join(why)
         if ss.status == "failed":
             errs = {e[3].result.get("error", "") for _, entries, _ in ss.trail for e in entries

@@ -7,7 +7,8 @@ import math
 from typing import Any
 
 from benchsuite.report.data import SweepData
-from benchsuite.report.estimates import difference_orders, observed_orders, own_uncertainty, resolution, self_converged
+from benchsuite.report.estimates import (difference_orders, observed_orders, orders_asymptotic, own_uncertainty,
+                                         resolution, self_converged)
 from benchsuite.report.rows import cost_rows, raw_convergence_rows, stability_rows, stability_run_rows
 
 
@@ -35,7 +36,7 @@ def all_tables(data: SweepData) -> dict:
     conv, converged = _rows_and_own(data)
     xtol = data.plan["search"]["xtol"]
     return {"convergence": conv, "self_converged": converged, "own_uncertainty": own_uncertainty(data, conv, converged),
-            "orders": observed_orders(conv, xtol),
+            "orders": observed_orders(conv, xtol), "orders_asymptotic": orders_asymptotic(conv, xtol),
             "difference_orders": difference_orders(conv, resolution(xtol)),
             "stability": stability_rows(data), "stability_runs": stability_run_rows(data), "cost": cost_rows(data)}
 
@@ -73,15 +74,28 @@ def published_limits(plan: dict) -> tuple[dict, list[str], list[str]]:
              f"not a check of digits).", ""])
 
 
-def limit_text(row: dict) -> str:
-    """A stability row's limit: ``N``, ``≤ N`` (stable from the first N tried), ``> N_max``, or its status."""
-    if row["status"] != "done":
-        return row["status"]
-    if row["stability_limit"] is None:
+def limit_text(row: dict, which: str = "accuracy") -> str:
+    """A stability row's ``accuracy`` or ``stability`` limit: ``N``, ``≤ N`` (passing from the first N
+    tried), ``> N_max``, or its status; ``*`` where a tested N under the limit passes too (passing is not
+    monotone there: the limit is the N from which every tested N passes)."""
+    status = row["status"] if which == "accuracy" else row["stability_status"]
+    limit = row[f"{which}_limit"]
+    below = row["n_below"] if which == "accuracy" else row["stability_n_below"]
+    if status != "done":
+        return status
+    if limit is None:
         return f"> {row['n_max']}"
-    if row["n_below"] is None:
-        return f"≤ {row['stability_limit']}"
-    return str(row["stability_limit"])
+    mark = "*" if row[f"{which}_passing_below"] else ""
+    return (f"≤ {limit}" if below is None else str(limit)) + mark
+
+
+def stability_cell(row: dict) -> str:
+    """The stability limit with, where the run just below it grows, the growing mode's frequency."""
+    text = limit_text(row, "stability")
+    w = row.get("growing_frequency_below")
+    if row.get("stability_n_below") is not None and w is not None and w == w:
+        text += f" (N = {row['stability_n_below']}: ω = {w:.3g})"
+    return text
 
 
 def wide(rows: list[dict], schemes: list[str], ns: list[int], cell) -> list[list[str]]:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from benchsuite.report.data import SweepData
 from benchsuite.report.rows import REPORT_PERIODS
-from benchsuite.report.tables import all_tables, convergence_cell, error_cell, fmt, limit_text, published_limits, wide
+from benchsuite.report.estimates import order_text
+from benchsuite.report.tables import (all_tables, convergence_cell, error_cell, fmt, limit_text, published_limits,
+                                      stability_cell, wide)
 
 
 def print_tables(data: SweepData, console=None) -> None:
@@ -29,15 +31,16 @@ def print_tables(data: SweepData, console=None) -> None:
         for col in ["scheme"] + [f"N={n}" for n in ns] + ["order"]:
             tab.add_column(col, justify="right")
         for row in wide(t["convergence"], schemes, ns, error_cell):
-            tab.add_row(*row, fmt(t["orders"].get(row[0]), ".2f"))
+            tab.add_row(*row, order_text(t["orders"].get(row[0]), t["orders_asymptotic"].get(row[0])))
         con.print(tab)
     if "stability" in plan["tables"]:
-        tab = Table(title=f"{title}: stability limits (smallest stable N)")
+        tab = Table(title=f"{title}: stability limit (bounded at the sub-critical V*) and accuracy limit")
         pub, pub_cols, _ = published_limits(plan)
-        for col in ("scheme", "limit", "just below", "why it fails just below", *pub_cols):
+        for col in ("scheme", "stability limit", "accuracy limit", "just below", "why it fails accuracy just below",
+                    *pub_cols):
             tab.add_column(col)
         for r in t["stability"]:
-            tab.add_row(r["scheme"], limit_text(r), fmt(r["n_below"], "d"), r["failure_below"] or "—",
+            tab.add_row(r["scheme"], stability_cell(r), limit_text(r), fmt(r["n_below"], "d"), r["failure_below"] or "—",
                         *([pub.get(r["scheme"], "—")] if pub_cols else []))
         con.print(tab)
     if "cost" in plan["tables"]:
@@ -62,6 +65,6 @@ def as_json(data: SweepData) -> dict:
     return json_safe({"case": data.plan["case"]["name"], "solver": data.plan["solver"]["name"],
                       "schemes": data.plan["schemes"], "n_per_period": data.plan["n_per_period"],
                       "reference": data.analysis.reference, "tables": {k: t[k] for k in data.plan["tables"]},
-                      "observed_orders": t["orders"],
+                      "observed_orders": t["orders"], "observed_orders_asymptotic": t["orders_asymptotic"],
                       "difference_orders": {k: {"order": p, "extrapolated": v} for k, (p, v) in t["difference_orders"].items()},
                       "missing": data.missing, "corrupt": data.corrupt})

@@ -17,16 +17,31 @@ import numpy as np
 from benchsuite.flutter import in_band, root_status
 from benchsuite.store import Record, config_key
 from benchsuite.sweep.plan import case_from_config, flutter_config, stability_config
-from benchsuite.sweep.stability import StabilityScan, is_failed, least_damped_oscillatory, verdict
+from benchsuite.sweep.stability import StabilityScan, bounded_verdict, is_failed, least_damped_oscillatory, verdict
 
 
 @dataclass
 class SchemeStability:
+    """One scheme's two limits: the accuracy limit (``scan``: the runs at both conditions within the
+    band around the converged growth rates) and the stability limit (``bounded``: the run at the
+    sub-critical condition does not grow, the paper's sense)."""
+
     scheme: str
     scan: StabilityScan
     trail: list = field(default_factory=list)       # (N, [(label, V, config, record, passed, why)], passed)
     status: str = "pending"                         # pending | done | failed | no-reference
     conv: dict = field(default_factory=dict)        # label -> (sigma_c, omega_c)
+    bounded: StabilityScan | None = None            # the stability limit's scan (sub-critical runs only)
+    bounded_trail: list = field(default_factory=list)   # (N, label, V, config, record, passed, why)
+    bounded_status: str = "pending"                 # pending | done | failed | no-reference
+
+    def accuracy(self) -> tuple[int | None, int | None, list[int]]:
+        """The accuracy limit as a claim about every tested N above it (:meth:`StabilityScan.claimed`)."""
+        return self.scan.claimed()
+
+    def stability(self) -> tuple[int | None, int | None, list[int]]:
+        """The stability limit as a claim about every tested N above it."""
+        return self.bounded.claimed() if self.bounded is not None else (None, None, [])
 
 
 @dataclass
@@ -185,13 +200,16 @@ class Planner:
             common = self._converged_growth(an, vref, need) if vref is not None else {}
             for scheme in plan["schemes"]:
                 n_min = st.get("n_min", {}).get(scheme) or max(self.registry.scheme(scheme).min_steps_per_period, 4)
-                ss = SchemeStability(scheme, StabilityScan(n_min, ns[-1], st["grid_ratio"]))
+                ss = SchemeStability(scheme, StabilityScan(n_min, ns[-1], st["grid_ratio"]),
+                                     bounded=StabilityScan(n_min, ns[-1], st["grid_ratio"]))
                 an.stability[scheme] = ss
                 if vref is None:
                     ss.status = "no-reference" if all(r is not None for r in
                                                       [an.flutter.get((s, ns[-1]), (None, None))[1] for s in plan["schemes"]]) else "pending"
+                    ss.bounded_status = ss.status
                     continue
                 conds = self.conditions(vref)
+                self._scan_bounded(ss, scheme, conds[0], need)
                 # converged growth rates: exact, else the median over the schemes at the finest N
                 if any(common[label] is None for label, _ in conds):
                     continue  # pending
@@ -229,9 +247,32 @@ class Planner:
                     ss.trail.append((n, entries, passed))
                     ss.scan.feed(n, passed)
         an.needed = needed
-        an.complete = not needed and all(ss.status in ("done", "failed", "no-reference")
+        an.complete = not needed and all(ss.status in ("done", "failed", "no-reference") and
+                                          ss.bounded_status in ("done", "failed", "no-reference")
                                           for ss in an.stability.values())
         return an
+
+    def _scan_bounded(self, ss: SchemeStability, scheme: str, condition: tuple[str, float], need) -> None:
+        """The stability limit's scan: the sub-critical run of each N it asks for, judged bounded or not
+        (:func:`~benchsuite.sweep.stability.bounded_verdict`); the units are the accuracy scan's own
+        runs at that condition wherever both ask for the same N."""
+        label, v = condition
+        while True:
+            n = ss.bounded.next_n()
+            if n is None:
+                ss.bounded_status = "done"
+                return
+            cfg = self.config("stability", scheme, n, v)
+            rec = need(cfg)
+            if rec is None:
+                return                                   # pending
+            if is_failed(rec):
+                ss.bounded_trail.append((n, label, v, cfg, rec, False, "failed"))
+                ss.bounded_status = "failed"
+                return
+            passed, why = bounded_verdict(rec.result)
+            ss.bounded_trail.append((n, label, v, cfg, rec, passed, why))
+            ss.bounded.feed(n, passed)
 
 
 def finest_roots(an: Analysis) -> list[tuple[str, float]]:

@@ -59,14 +59,38 @@ def verdict(run: dict | None, conv: tuple[float, float], scale: float, tol: floa
     return True, ""
 
 
+def bounded_verdict(run: dict | None) -> tuple[bool, str]:
+    """Whether a run stays bounded (the paper's stability, its Figs. 7-8): it did not diverge and its
+    fastest-growing significant mode does not grow (``sigma <= 0``); else why, with the growing mode's
+    frequency, so that a parasitic mode is told from the flutter mode."""
+    if run is None:
+        return False, "no result"
+    if run.get("status") != "ok":
+        w = run.get("frequency")
+        at = f" (ω = {w:.4g})" if w is not None and math.isfinite(w) else ""
+        return False, f"diverged{at} ({run.get('reason') or 'unbounded'})"
+    g, w = run.get("growth_rate"), run.get("frequency")
+    if g is None or not math.isfinite(g):
+        return False, "no oscillatory response could be identified"
+    if g > 0.0:
+        return False, f"grows: σ = {g:+.4g} at ω = {w:.4g}"
+    return True, ""
+
+
 class StabilityScan:
     """The smallest N that passes, by scanning a geometric grid of N and bisecting.
 
     The grid runs from ``n_min`` up by ``ratio`` to ``n_max``.  A pass counts once the next grid
     point passes too (a confirmation against isolated lucky passes); the limit is then bisected
-    between the last failing N and the passing grid point.  Everything is a pure function of the
+    between the last failing N and the passing grid point, and where the confirming grid point lies
+    at most ``DENSE_SPAN`` above the limit, every N between them is tested as well, so that the limit
+    :meth:`claimed` (the N from which every tested N passes) is a claim about each N up to the
+    confirmation.  Everything is a pure function of the
     verdicts fed so far, so a report can replay it from stored runs.
     """
+
+    #: the widest span between a limit and its confirming grid point whose every N is tested
+    DENSE_SPAN = 12
 
     def __init__(self, n_min: int, n_max: int, ratio: float = 1.5) -> None:
         n_min, n_max = max(1, int(n_min)), max(1, int(n_max))
@@ -114,9 +138,33 @@ class StabilityScan:
                     hi = mid
                 else:
                     lo = mid
+            # a limit is a claim about every N above it: where the grid point that confirmed it lies at
+            # most DENSE_SPAN above it, every N between them is tested too (claimed() then takes the N
+            # from which every tested N passes); wider spans, at large N, cost too many runs
+            top = grid[k + 1] if k + 1 < len(grid) else hi
+            if top - hi <= self.DENSE_SPAN:
+                for m in range(hi + 1, top):
+                    if m not in v:
+                        return m
             return self._finish(hi, lo)
         return self._finish(None, grid[-1])
 
     def _finish(self, limit: int | None, below: int | None) -> None:
         self.limit, self.below, self.done = limit, below, True
         return None
+
+    def claimed(self) -> tuple[int | None, int | None, list[int]]:
+        """``(limit, below, passing_below)``: a limit is a claim about every N above it, so it is the
+        smallest tested N from which every tested N passes (``None`` where the largest fails); ``below``
+        the largest tested N under it (it fails); ``passing_below`` the tested N under the limit that
+        pass (passing is not monotone there)."""
+        ns = sorted(self.verdicts)
+        limit = None
+        for n in reversed(ns):
+            if not self.verdicts[n]:
+                break
+            limit = n
+        if limit is None:
+            return None, (ns[-1] if ns else None), [n for n in ns if self.verdicts[n]]
+        under = [n for n in ns if n < limit]
+        return limit, (under[-1] if under else None), [n for n in under if self.verdicts[n]]
