@@ -84,8 +84,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 import time
 from typing import Any, ClassVar
 
@@ -98,6 +96,7 @@ from benchsuite.progress import note
 from benchsuite.provenance import git_commit
 from benchsuite_plugins.flow.euler2d import cache_dir, code_digest
 from benchsuite_plugins.flow.euler2d.mesh import AIRFOILS, LEVELS, make_mesh
+from benchsuite_plugins.flow.fv.dual_time import bdf_step, load_steady, save_steady
 
 __all__ = ["Euler2D", "FlowDivergedError", "benchsuite_flow_solvers"]
 
@@ -283,18 +282,13 @@ class Euler2D(FlowSolver):
         s = self.settings
         k = self.kernels
         path = cache_dir() / "euler2d" / f"steady-{self.steady_key()}.npy"
-        if s["steady_cache"] and path.exists():
-            try:
-                U = np.load(path)
-                info = json.loads(path.with_suffix(".json").read_text())
-                if U.shape == (self.mesh.ni, self.mesh.nj, 4):
-                    self._steady_U = U
-                    k.U.from_numpy(U)
-                    k.primitives(0, 0.0)
-                    self.steady_info = dict(info, cached=True)
-                    return self.steady_info
-            except (OSError, ValueError):
-                pass  # unreadable cache entry: recompute
+        cached = load_steady(path, (self.mesh.ni, self.mesh.nj, 4)) if s["steady_cache"] else None
+        if cached is not None:              # (an unreadable entry or one of another shape is recomputed)
+            self._steady_U, info = cached
+            k.U.from_numpy(self._steady_U)
+            k.primitives(0, 0.0)
+            self.steady_info = dict(info, cached=True)
+            return self.steady_info
         t0 = time.perf_counter()
         try:
             it, r, r0 = self._steady_iterations(s["cfl"], s["smoothing"])
@@ -315,7 +309,7 @@ class Euler2D(FlowSolver):
                     mach=self.mach, alpha0=float(s["alpha0"]), airfoil=self.mesh.airfoil, level=self.mesh.level,
                     far_field=float(self.mesh.far_field), wall_time_s=time.perf_counter() - t0)
         if s["steady_cache"]:
-            _atomic_save(path, self._steady_U, info)
+            save_steady(path, self._steady_U, info)
         self.steady_info = dict(info, cached=False)
         return self.steady_info
 
@@ -377,18 +371,11 @@ class Euler2D(FlowSolver):
         s = self.settings
         k = self.kernels
         run = self._run
-        time_order = int(s["time_order"])
-        trapezoidal = time_order == 3 and run["steps"] == 0
-        # U^{n-1} <- U^n, U^n <- U; the source S^n and phi of (A/dt)(phi U - S^n):
-        if time_order == 3 and run["steps"] >= 2:  # BDF3: (11/6 U - 3 U^n + 3/2 U^{n-1} - 1/3 U^{n-2}) / dt
-            c1, c2, c3, phi = 3.0, -1.5, 1.0 / 3.0, 11.0 / 6.0
-        elif time_order >= 2 and run["have_prev"]:  # BDF2: (3/2 U - 2 U^n + 1/2 U^{n-1}) / dt
-            c1, c2, c3, phi = 2.0, -0.5, 0.0, 1.5
-        elif trapezoidal:  # 2 (U - U^n) / dt + (R(U) + R(U^n)) / A: S^n = 2 U^n - dt R(U^n) / A
-            c1, c2, c3, phi = 2.0, 0.0, 0.0, 2.0
+        # U^{n-1} <- U^n, U^n <- U; the source S^n and phi of (A/dt)(phi U - S^n) (fv.dual_time)
+        bdf = bdf_step(int(s["time_order"]), run["steps"], run["have_prev"])
+        c1, c2, c3, phi, trapezoidal = bdf.c1, bdf.c2, bdf.c3, bdf.phi, bdf.trapezoidal
+        if trapezoidal:  # 2 (U - U^n) / dt + (R(U) + R(U^n)) / A: S^n = 2 U^n - dt R(U^n) / A
             k.residual()  # R(U^n) on the grid of t_n, before it moves
-        else:  # BDF1
-            c1, c2, c3, phi = 1.0, 0.0, 0.0, 1.0
         # extrapolate through levels after the initial one (the start of a run is not smooth in time)
         order = max(0, min(int(s["extrapolation"]), run["steps"] - 1))
         k.new_step(c1, c2, c3, order)
@@ -447,18 +434,6 @@ class Euler2D(FlowSolver):
             if r <= s["pseudo_tol"] * r0 and n_it > 1:
                 break
         return n_it, r, r0, "converging"
-
-
-def _atomic_save(path, U: NDArray, info: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.tmp")
-    with os.fdopen(fd, "wb") as fh:
-        np.save(fh, U)
-    os.replace(tmp, path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".json.tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(info, fh)
-    os.replace(tmp, path.with_suffix(".json"))
 
 
 @hookimpl
