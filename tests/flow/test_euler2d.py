@@ -741,12 +741,20 @@ def test_isogai_case_a_flutter_speed():
     dt = T_f / N with the case file's euler2d reference frequency (0.979) and N = 40, the paper's
     smallest (HLM4's stability limit on this structure is about omega_max dt = 0.9, and its second
     mode, 5.34 omega_alpha, gets 0.86 here); 10 periods, the growth rate identified over the last 5.
-    Measured (multigrid dual time, N = 40, 4 runs of 427 fluid solves, 3 min): V_f* = 0.8305
-    (+2.5 %), omega_f = 0.979 omega_alpha; the single-grid solver at 66af83b (N = 60) gave 0.8294.
-    Mesh convergence (not run here: 20 min): the medium mesh, same search from 0.83, gave
-    V_f* = 0.8270 (+2.1 %), omega_f = 0.9777 (at bd50829, 4 runs of 430 fluid solves).
+    Measured with the one flutter search (at e9a31ea, 3 runs): V_f* = 0.830857 (+2.6 %), omega_f =
+    0.97952 omega_alpha; the sweep's unit at N = 40 gives 0.830858.  Mesh convergence (not run here:
+    20 min): the medium mesh gave V_f* = 0.8270 (+2.1 %), omega_f = 0.9777 (at bd50829).
+
+    The frequency has no published value for this case (the paper gives none): it is checked against
+    a bound that does not come from this code, the band between the in-vacuo coupled frequencies of
+    the structure (flutter of a coalescence type turns between its two modes), and pinned, as a
+    regression of this code, to its own measured 0.9795 within 0.5 %.  A tighter V* test than 3 %
+    would need a mesh closer to convergence: the coarse-to-medium change is -0.4 %, so a 1 % band
+    around 0.81 needs at least the fine mesh (16x the cells, some 4 h a search here, by estimate).
     """
     from benchsuite.flutter import find_flutter
+    from benchsuite.simulate import resolve_case
+    from benchsuite.structure import structure_from_case
 
     res = find_flutter("isogai-a", "euler2d", scheme="hlm4", n_per_period=40, periods=10, vstar_guess=0.81,
                        step=0.03, xtol=1e-3)
@@ -754,7 +762,10 @@ def test_isogai_case_a_flutter_speed():
           f"{len(res.runs)} runs, {res.wall_time_s:.0f} s")
     assert res.status == "ok"
     assert res.flutter_speed_index == pytest.approx(0.810, rel=0.03)
-    assert res.flutter_frequency == pytest.approx(0.979, rel=0.02)
+    st = structure_from_case(resolve_case("isogai-a"))
+    w_vacuo = np.sort(np.sqrt(np.linalg.eigvals(np.linalg.solve(st.M, st.K)).real))
+    assert w_vacuo[0] < res.flutter_frequency < w_vacuo[1]
+    assert res.flutter_frequency == pytest.approx(0.9795, rel=0.005)   # regression pin: euler2d's own value
 
 
 @pytest.mark.slow
