@@ -260,3 +260,7 @@ def test_orders_are_fitted_only_where_the_error_is_asymptotic():
     assert orders["flips"] is None            # two of one sign at the fine end: no three-point fit
     assert asym["pre"] is False and order_text(orders["pre"], asym["pre"]).endswith("(pre-asymptotic)")
     assert orders["tiny"] is None             # 1e-9 is below ten times the resolution
+    # a consistent fit above the declared order (IALM4's 5.05 from N = 40-100) is not the asymptotic one
+    above = rows("above", [(40, 1.4e-5), (75, 6.0e-7), (100, 1.4e-7)])
+    assert orders_asymptotic(above, 1e-8)["above"] is True
+    assert orders_asymptotic(above, 1e-8, {"above": 4})["above"] is False

@@ -143,10 +143,13 @@ def observed_orders(rows: list[dict], xtol: float) -> dict[str, float | None]:
     return out
 
 
-def orders_asymptotic(rows: list[dict], xtol: float) -> dict[str, bool | None]:
+def orders_asymptotic(rows: list[dict], xtol: float, declared: dict[str, int] | None = None) -> dict[str, bool | None]:
     """Per scheme, whether its observed order comes from the asymptotic range: the local orders
     ``log(e_i / e_i+1) / log(N_i+1 / N_i)`` of the fit's two intervals agree within
-    ``ASYMPTOTIC_SPREAD`` of their size (``None`` where no order is fitted)."""
+    ``ASYMPTOTIC_SPREAD`` of their size, and (where the scheme's ``declared`` order is given) the fit
+    is not more than half an order above it (a leading error term that cancels over the fitted N shows
+    a higher order before the declared one takes over: IALM4 on typical-section, 5.05 from N = 40-100,
+    its error changing sign near N = 1800).  ``None`` where no order is fitted."""
     out: dict[str, bool | None] = {}
     for scheme in dict.fromkeys(r["scheme"] for r in rows):
         run = sorted(_order_points(rows, scheme, xtol))
@@ -155,7 +158,9 @@ def orders_asymptotic(rows: list[dict], xtol: float) -> dict[str, bool | None]:
             continue
         (n1, e1), (n2, e2), (n3, e3) = [(a, abs(b)) for a, b in run]
         p1, p2 = math.log(e1 / e2) / math.log(n2 / n1), math.log(e2 / e3) / math.log(n3 / n2)
-        out[scheme] = abs(p1 - p2) <= ASYMPTOTIC_SPREAD * max(abs(p1), abs(p2))
+        fit = math.log(e1 / e3) / math.log(n3 / n1)
+        above = declared is not None and scheme in declared and fit > declared[scheme] + 0.5
+        out[scheme] = abs(p1 - p2) <= ASYMPTOTIC_SPREAD * max(abs(p1), abs(p2)) and not above
     return out
 
 

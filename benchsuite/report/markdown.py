@@ -145,7 +145,7 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                f"and the observed order (slope of log|error| against log N over the three finest N whose "
                f"errors are of one sign, shrink with N and lie above {10 * resolution(plan['search']['xtol']):g}, ten "
                f"times the roots' resolution; `pre-asymptotic` where the fit's two local orders differ by more than "
-               f"a quarter):", "",
+               f"a quarter, or the fit is more than half an order above the scheme's declared one):", "",
                markdown_table(["scheme"] + [f"N={n}" for n in ns] + ["order"],
                               [r + [order_text(t["orders"].get(r[0]), t["orders_asymptotic"].get(r[0]))] for r in
                                wide(t["convergence"], schemes, ns, error_cell)]),

@@ -36,9 +36,23 @@ def all_tables(data: SweepData) -> dict:
     conv, converged = _rows_and_own(data)
     xtol = data.plan["search"]["xtol"]
     return {"convergence": conv, "self_converged": converged, "own_uncertainty": own_uncertainty(data, conv, converged),
-            "orders": observed_orders(conv, xtol), "orders_asymptotic": orders_asymptotic(conv, xtol),
+            "orders": observed_orders(conv, xtol),
+            "orders_asymptotic": orders_asymptotic(conv, xtol, _declared_orders(data.plan["schemes"])),
             "difference_orders": difference_orders(conv, resolution(xtol)),
             "stability": stability_rows(data), "stability_runs": stability_run_rows(data), "cost": cost_rows(data)}
+
+
+def _declared_orders(schemes: list[str]) -> dict[str, int]:
+    """The orders the installed schemes declare (a scheme no longer installed has none)."""
+    from benchsuite.plugins import default_registry
+
+    reg, out = default_registry(), {}
+    for s in schemes:
+        try:
+            out[s] = int(reg.scheme(s).order)
+        except Exception:  # noqa: BLE001 - an uninstalled scheme's stored results still report
+            continue
+    return out
 
 
 def fmt(x: Any, spec: str = ".4g") -> str:
