@@ -17,7 +17,8 @@ from typing import Any, Callable
 
 from benchsuite.api import resolve_settings
 from benchsuite.errors import BenchsuiteError
-from benchsuite.store import ResultsStore, atomic_write_text, config_key, git_commit, machine_info, provenance
+from benchsuite.store import (ResultsStore, atomic_write_text, config_key, git_commit, json_safe, machine_info,
+                              provenance)
 from benchsuite.study import Study
 
 #: Where studies' reports go when no ``--reports`` is named: the repository's committed evidence.
@@ -96,7 +97,8 @@ class Context:
         result.pop("reused", None)
         self.store.save(cfg, result, meta=provenance())
         self.computed += 1
-        return dict(json.loads(json.dumps(result, default=float)), reused=False)
+        # what a later run reads back: the same plain JSON (numpy numbers as Python ones, NaN as None)
+        return dict(json.loads(json.dumps(json_safe(result))), reused=False)
 
     def progress(self, message: str) -> None:
         if not self.quiet:
