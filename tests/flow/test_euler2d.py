@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,21 +82,27 @@ def test_quality_extremes_name_the_cells_that_set_the_quality():
 
 
 def test_mesh_report_tabulates_the_quality_of_each_mesh(tmp_path):
-    from benchsuite_plugins.flow.euler2d.validation import mesh_report
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import mesh_quality
 
-    rows = mesh_report(tmp_path, airfoils=("naca0012", "naca64a010"), levels=("coarse",), command="test mesh")
-    assert {p.name for p in tmp_path.iterdir()} == {"report.md", "quality.csv", "mesh.png"}
-    md = (tmp_path / "report.md").read_text()
+    summary, ctx = run_study(mesh_quality.STUDY, tmp_path, {"levels": "coarse"}, command="test mesh", quiet=True)
+    out = tmp_path / "meshes" / "euler2d"
+    assert {p.name for p in out.iterdir()} == {"report.md", "quality.csv", "mesh.png", "units"}
+    assert len(list((out / "units" / "mesh-quality").glob("*.json"))) == 2 and ctx.computed == 2
+    md = (out / "report.md").read_text()
     assert "- Produced by: `test mesh`" in md and "- Git commit:" in md and "- Machine:" in md
     assert "Every cell has a positive area." in md
     assert md.count("| coarse | 160 x 80 = 12800 |") == 2
     q = meshmod.mesh_quality(meshmod.make_mesh("naca64a010", "coarse"))
     skew = 90.0 - math.degrees(math.acos(q["max_skewness"]))
     assert f"| naca64a010 | coarse | 160 x 80 = 12800 | {q['wall_spacing']:.2e} | {q['min_area']:.2e} | {skew:.1f} |" in md
-    table = np.genfromtxt(tmp_path / "quality.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    table = np.genfromtxt(out / "quality.csv", delimiter=",", names=True, dtype=None, encoding=None)
     assert list(table["airfoil"]) == ["naca0012", "naca64a010"]
     assert table["max_aspect_ratio"][1] == pytest.approx(q["max_aspect_ratio"], rel=1e-9)
-    assert rows[1]["where"] == meshmod.quality_extremes(meshmod.make_mesh("naca64a010", "coarse"))
+    assert summary["meshes"][1]["max_aspect_ratio"] == q["max_aspect_ratio"]
+    where = meshmod.quality_extremes(meshmod.make_mesh("naca64a010", "coarse"))
+    unit = mesh_quality.mesh_quality_unit("naca64a010", "coarse")
+    assert unit["where"] == {k: list(v) for k, v in where.items()}
 
 
 def test_mesh_levels_refine():
@@ -125,8 +132,8 @@ def test_far_field_radius_moves_only_the_outer_boundary():
 def test_grid_order_and_far_field_extrapolation_recover_their_models():
     """Exact on their own error models: ``f = f* + c h^p`` on grids halved in turn (the steady report's
     use of the sweep's estimator, cells a chord for steps a period), ``f = f* - b / R``."""
-    from benchsuite.report import difference_order
-    from benchsuite_plugins.flow.euler2d.validation import far_field_extrapolation
+    from benchsuite.convergence import difference_order
+    from benchsuite_plugins.flow.euler2d.studies.steady import far_field_extrapolation
 
     f = [0.35 + 0.004 * h**1.7 for h in (1.0, 0.5, 0.25)]
     p, f_inf = difference_order([1, 2, 4], f)
@@ -468,7 +475,7 @@ def test_subsonic_pitching_lift_against_theodorsen():
     amplitude within 8 % of 6.15 /rad, the lift lagging the motion by more than the incompressible
     2.6 deg and less than 20 deg.  Measured: 6.24 /rad at -10.8 deg, 8.1 cycles per step.
     """
-    from benchsuite_plugins.flow.euler2d.validation import ForcedPitching, forced_pitching, theodorsen_pitching
+    from benchsuite_plugins.flow.euler2d.studies.pitching import ForcedPitching, forced_pitching, theodorsen_pitching
 
     motion = ForcedPitching(name="m05-pitch", airfoil="naca0012", mach=0.5, alpha0_deg=0.0, alpha1_deg=1.0, k=0.1)
     r = forced_pitching(motion, steps_per_cycle=40, cycles=2)
@@ -533,7 +540,7 @@ def test_naca0012_far_field_error_is_first_order_in_the_inverse_radius():
     falls as 1/R (Thomas & Salas, AIAA J. 24(7), 1986): on the coarse mesh with the boundary at 100, 200
     and 400 chords the changes halve, and the values extrapolated in 1/R agree with the grid-converged
     values of Vassberg & Jameson (2010) far closer than the coarse mesh at 100 chords does (-1.0 %, -1.1 %)."""
-    from benchsuite_plugins.flow.euler2d.validation import far_field_extrapolation, steady_solution
+    from benchsuite_plugins.flow.euler2d.studies.steady import far_field_extrapolation, steady_solution
 
     pts = [steady_solution("coarse", R) for R in (100.0, 200.0, 400.0)]
     for name, ref in (("cl", 0.3513), ("cd", 0.02257)):
@@ -553,7 +560,7 @@ def test_theodorsen_pitching_and_first_harmonics():
     (|C(0.1)| = 0.8319), and the moment is pi/2 (3/8 k^2 - i k), a pure pitch damping of 0.157 /rad
     lagging by 87.9 deg.  About the mid-chord (a = 0) the circulatory lift acts a quarter chord ahead
     of the pivot: at k -> 0, c_m = c_l / 4."""
-    from benchsuite_plugins.flow.euler2d.validation import first_harmonic, theodorsen_pitching
+    from benchsuite_plugins.flow.euler2d.studies.pitching import first_harmonic, theodorsen_pitching
 
     lift, moment = theodorsen_pitching(1e-6, -0.5)
     assert lift == pytest.approx(2.0 * math.pi, rel=1e-4) and abs(moment) < 1e-5
@@ -566,15 +573,15 @@ def test_theodorsen_pitching_and_first_harmonics():
     assert first_harmonic(t, 0.3 + 2.0 * np.cos(t + 0.4), 1.0) == pytest.approx(2.0 * np.exp(0.4j), abs=1e-12)
 
 
-def test_ct5_report_writes_loops_harmonics_and_provenance(tmp_path):
-    """The CT5 report's files and header, from a cheap run (a loose steady state, one cycle of 8 steps)."""
-    from benchsuite_plugins.flow.euler2d.validation import ct5_report
-
+def test_ct5_report_writes_loops_harmonics_and_provenance(tmp_path, monkeypatch):
+    """The CT5 report's files and header, from a cheap run (a loose steady state, one cycle of 8 steps);
+    each run is a stored unit, and a second run of the study rebuilds the report from them."""
     import dataclasses
 
-    from benchsuite_plugins.flow.euler2d import validation
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import ct5
 
-    real, asked = validation.forced_pitching, []
+    real, asked = ct5.forced_pitching, []
 
     def pitching(motion, steps_per_cycle=48, cycles=3, settings=None, progress=None):
         """The sensitivity runs (twice the steps, the medium mesh) stand in as the base run scaled by 1 %
@@ -586,21 +593,26 @@ def test_ct5_report_writes_loops_harmonics_and_provenance(tmp_path):
         f = 1.01 if len(asked) == 2 else 1.02
         return dataclasses.replace(pitching.base, cl1=f * pitching.base.cl1, cm1=pitching.base.cm1)
 
-    validation.forced_pitching, saved = pitching, validation.forced_pitching
-    try:
-        r = ct5_report(tmp_path, steps_per_cycle=8, cycles=1, settings=dict(steady_drop=1e-2, steady_cache=False),
-                       command="test ct5", sensitivity=True)
-    finally:
-        validation.forced_pitching = saved
-    assert asked == [(8, "coarse"), (16, "coarse"), (8, "medium")]
-    assert {p.name for p in tmp_path.iterdir()} == {"report.md", "loops.png", "history.csv"}
-    md = (tmp_path / "report.md").read_text()
+    monkeypatch.setattr(ct5, "forced_pitching", pitching)
+    monkeypatch.setattr(ct5, "CT5_SETTINGS", dict(ct5.CT5_SETTINGS, steady_drop=1e-2, steady_cache=False))
+    options = {"steps_per_cycle": "8", "cycles": "1", "sensitivity": "true"}
+    summary, ctx = run_study(ct5.STUDY, tmp_path, options, command="test ct5", quiet=True)
+    assert asked == [(8, "coarse"), (16, "coarse"), (8, "medium")] and ctx.computed == 3
+    out = tmp_path / "agard-ct5" / "euler2d"
+    assert {p.name for p in out.iterdir()} == {"report.md", "loops.png", "history.csv", "units"}
+    md = (out / "report.md").read_text()
     assert "- Produced by: `test ct5`" in md and "- Git commit:" in md and "- Machine:" in md
     assert "Not compared with published CT5 data" in md
     assert "| 16 steps a cycle |" in md and "(+1.00%)" in md and "| medium mesh |" in md and "(+2.00%)" in md
-    hist = np.loadtxt(tmp_path / "history.csv", delimiter=",", skiprows=1)
+    hist = np.loadtxt(out / "history.csv", delimiter=",", skiprows=1)
     assert hist.shape == (8, 4) and np.isfinite(hist).all()
-    assert np.isfinite(r.cl1) and abs(r.cl1) > 1.0  # the lift follows the pitch
+    assert np.isfinite(summary["cl1_per_rad"]) and summary["cl1_per_rad"] > 1.0  # the lift follows the pitch
+    assert hist[:, 2] == pytest.approx(pitching.base.cl, rel=1e-7)  # written to 8 digits
+
+    asked.clear()
+    again, ctx = run_study(ct5.STUDY, tmp_path, options, command="test ct5", quiet=True)
+    assert asked == [] and (ctx.reused, ctx.computed) == (3, 0) and again == summary
+    assert (out / "report.md").read_text().split("- Machine:")[1] == md.split("- Machine:")[1]
 
 
 @pytest.mark.slow
@@ -617,7 +629,8 @@ def test_agard_ct5_pitching_first_harmonics():
     none of their tables, and numbers quoted from memory are not a source.  Pin them here once
     they are transcribed from AGARD-R-702 (experiment) or one of those Euler computations.
     """
-    from benchsuite_plugins.flow.euler2d.validation import CT5, CT5_SETTINGS, forced_pitching
+    from benchsuite_plugins.flow.euler2d.studies.ct5 import CT5_SETTINGS
+    from benchsuite_plugins.flow.euler2d.studies.pitching import CT5, forced_pitching
 
     mach = CT5.mach
     r = forced_pitching(CT5, steps_per_cycle=48, cycles=3, settings=CT5_SETTINGS)
@@ -634,7 +647,7 @@ def _pitching_step_errors(airfoil, mach, time_order, pseudo_tol=1e-4):
     """Errors of c_l and c_m at N = 16, 32, 64 steps a period against N = 128: the airfoil pitching
     about the quarter chord, alpha = 0.5 deg sin(w t), k = 0.1, from rest, over the second half of
     the first period (t-aligned samples at t = T/2, 5T/8, ..., T)."""
-    from benchsuite_plugins.flow.euler2d.validation import ForcedPitching, forced_pitching
+    from benchsuite_plugins.flow.euler2d.studies.pitching import ForcedPitching, forced_pitching
 
     motion = ForcedPitching(name="step-order", airfoil=airfoil, mach=mach, alpha0_deg=0.0, alpha1_deg=0.5, k=0.1)
     settings = dict(pseudo_tol=pseudo_tol, pseudo_max_iter=300, time_order=time_order)
@@ -778,21 +791,23 @@ def test_isogai_explicit_adams_needs_more_steps_than_hlm4():
 
 def test_transonic_dip_stores_reuses_and_continues_its_flutter_points(tmp_path, monkeypatch):
     """The Mach sweep's bookkeeping, with the flutter search replaced by a known boundary: each search
-    starts from the previous root, every point is stored with its configuration and reused by a later
-    call with the same one (recomputed for another N), and the table and CSV carry the points."""
+    starts from the previous root, every point is a unit stored with its configuration and reused by a
+    later run with the same one (recomputed for another N, or with ``force``), and the table and CSV
+    carry the points."""
     import types
 
     import benchsuite.flutter
     import benchsuite.simulate
     from benchsuite.flutter import FlutterResult
-    from benchsuite_plugins.flow.euler2d.validation import transonic_dip
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import transonic_dip
 
     def boundary(M):
         return 0.83 - 4.0 * (M - 0.8) ** 2 - 0.5 * (M - 0.8)
 
     calls = []
 
-    def fake_find(case, flow, scheme, n, *, periods, vstar_guess, step, xtol):
+    def fake_find(case, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run=None):
         calls.append((case.mach, vstar_guess, n))
         v = boundary(case.mach)
         run = dict(vstar=v, growth_rate=0.0, frequency=0.95, status="ok", search_growth_rate=0.0, fluid_solves=430,
@@ -804,31 +819,61 @@ def test_transonic_dip_stores_reuses_and_continues_its_flutter_points(tmp_path, 
     monkeypatch.setattr(benchsuite.flutter, "find_flutter", fake_find)
     monkeypatch.setattr(benchsuite.simulate, "make_solver", lambda c, *a, **k: types.SimpleNamespace(
         name="euler2d", steady_info=dict(iterations=2752, smoother="five-stage")))
-    pts = transonic_dip((0.8, 0.85, 0.9), out=tmp_path, command="test dip")
+
+    def dip(**options):
+        return run_study(transonic_dip.STUDY, tmp_path, {"machs": "0.8,0.85,0.9", **options}, command="test dip",
+                         quiet=True)
+
+    summary, ctx = dip()
+    out = tmp_path / "isogai-a" / "euler2d" / "transonic-dip"
     assert [c[0] for c in calls] == [0.8, 0.85, 0.9]
     assert calls[0][1] == 0.81  # the case's reference V_f* starts the first search
     assert calls[1][1] == pytest.approx(boundary(0.8)) and calls[2][1] == pytest.approx(boundary(0.85))
+    pts = summary["points"]
     assert [p["flutter_speed_index"] for p in pts] == pytest.approx([boundary(M) for M in (0.8, 0.85, 0.9)])
-    assert sorted(p.name for p in (tmp_path / "points").iterdir()) == ["M0.8000.json", "M0.8500.json", "M0.9000.json"]
-    md = (tmp_path / "report.md").read_text()
+    assert len(list((out / "units" / "flutter").glob("*.json"))) == 3 and ctx.computed == 3
+    md = (out / "report.md").read_text()
     assert "- Produced by: `test dip`" in md and f"| 0.85 | {boundary(0.85):.4f} | 0.9585 | ok | 1 |" in md
     assert f"lowest flutter speed index of these Mach numbers is {boundary(0.9):.4f} at M 0.9" in md
     assert f"- M 0.85 (from {boundary(0.8):.4g}): {boundary(0.85):.4f} +0.0000 0.950" in md  # its runs
-    csv = np.genfromtxt(tmp_path / "dip.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    assert f"- Found by {transonic_dip.SEARCH}: M 0.8, 0.85, 0.9" in md and "migrated" not in md
+    csv = np.genfromtxt(out / "dip.csv", delimiter=",", names=True, dtype=None, encoding=None)
     assert list(csv["mach"]) == [0.8, 0.85, 0.9]
 
     calls.clear()
-    again = transonic_dip((0.8, 0.85, 0.9), out=tmp_path, command="test dip")
-    assert calls == [] and all(p["reused"] for p in again)
-    assert "ok (reused)" in (tmp_path / "report.md").read_text()
-    transonic_dip((0.85,), n_per_period=80, out=tmp_path, command="test dip")  # another configuration
+    _, ctx = dip()
+    assert calls == [] and (ctx.reused, ctx.computed) == (3, 0)
+    assert "ok (reused)" in (out / "report.md").read_text()
+    dip(machs="0.85", n_per_period="80")  # another configuration
     assert calls == [(0.85, 0.81, 80)]
+    calls.clear()
+    run_study(transonic_dip.STUDY, tmp_path, {"machs": "0.8"}, force=True, quiet=True)
+    assert calls == [(0.8, 0.81, 40)]
+
+
+def test_transonic_dip_report_names_the_search_of_migrated_points(tmp_path):
+    """The committed Isogai points came from the former search: the report built from their units says
+    so, and that ``--force`` recomputes them with the one search; no search runs."""
+    import shutil
+
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import transonic_dip
+
+    committed = Path(__file__).resolve().parents[2] / "reports" / transonic_dip.STUDY.out
+    out = tmp_path / transonic_dip.STUDY.out
+    shutil.copytree(committed / "units", out / "units")
+    summary, ctx = run_study(transonic_dip.STUDY, tmp_path, command="test dip", quiet=True)
+    assert (ctx.reused, ctx.computed) == (7, 0)
+    md = (out / "report.md").read_text()
+    assert "Brent's method" in md and "xtol 1e-3" in md and "--force` recomputes them with the one search" in md
+    assert (out / "dip.csv").read_text() == (committed / "dip.csv").read_text()
 
 
 def test_steady_report_extrapolates_a_one_over_r_error_and_writes_its_files(tmp_path, monkeypatch):
     """The grid and far-field report on made-up steady points: a far-field error exactly c / R must be
     extrapolated to the value at R = infinity, and the grid levels' observed order recovered."""
-    import benchsuite_plugins.flow.euler2d.validation as val
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import steady as val
 
     cl_inf, cd_inf = 0.36, 0.0230
 
@@ -840,24 +885,29 @@ def test_steady_report_extrapolates_a_one_over_r_error_and_writes_its_files(tmp_
                                wall_time_s=1.0)
 
     monkeypatch.setattr(val, "steady_solution", fake)
-    s = val.steady_report(tmp_path, command="test steady")
-    assert {p.name for p in tmp_path.iterdir()} == {"report.md", "points.csv", "convergence.png", "summary.json"}
+    s, ctx = run_study(val.STUDY, tmp_path, command="test steady", quiet=True)
+    out = tmp_path / "naca0012-steady" / "euler2d"
+    assert {p.name for p in out.iterdir()} == {"report.md", "points.csv", "convergence.png", "summary.json", "units"}
+    # the coarse level at 100 chords is one unit for both studies: 3 levels + 4 other radii
+    assert (ctx.computed, ctx.reused) == (7, 1)
     # the far-field study runs on the coarse level (h = 1), the grid study at 100 chords
     assert s["far_cl_inf"] == pytest.approx(cl_inf - 0.004, rel=1e-12)
     assert s["far_cd_inf"] == pytest.approx(cd_inf - 0.0003, rel=1e-12)
     assert s["far_ratio_cl"] == pytest.approx(2.0) and s["grid_order_cl"] == pytest.approx(2.0)
     assert s["grid_extrapolated_cl"] == pytest.approx(cl_inf - 0.009, rel=1e-9)
     assert s["estimate_cl"] == pytest.approx(cl_inf, rel=1e-9)  # both limits together
-    md = (tmp_path / "report.md").read_text()
+    md = (out / "report.md").read_text()
     assert "- Produced by: `test steady`" in md and "| fine | 12800 |" in md
 
 
 def test_responses_vs_vstar_plots_each_run_and_summarises_it(tmp_path, monkeypatch):
-    """The responses figure's writer on made-up runs: one curve pair and one summary row per V*."""
+    """The responses figure's writer on made-up runs: one curve pair, one summary row and one stored
+    unit per V*; the solver is made only for runs that are not stored."""
     import types
 
     import benchsuite.simulate
-    from benchsuite_plugins.flow.euler2d.validation import responses_vs_vstar
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler2d.studies import responses
 
     def fake_sim(case, flow, scheme, vstar, n_per_period, periods):
         t = np.linspace(0.0, 10.0, 41)
@@ -866,11 +916,16 @@ def test_responses_vs_vstar_plots_each_run_and_summarises_it(tmp_path, monkeypat
         return types.SimpleNamespace(t=t, q=q, status="ok", fluid_solves=41, pseudo_iterations=400,
                                      identify=lambda: types.SimpleNamespace(growth_rate=g, frequency=1.0))
 
+    made = []
     monkeypatch.setattr(benchsuite.simulate, "simulate", fake_sim)
-    monkeypatch.setattr(benchsuite.simulate, "make_solver",
-                        lambda c, *a, **k: types.SimpleNamespace(name="euler2d", settings=dict(mesh="coarse")))
-    out = tmp_path / "r.png"
-    s = responses_vs_vstar(vstars=(0.75, 0.87), out=out, command="test responses")
-    assert out.exists() and out.with_suffix(".json").exists()
-    assert [r["vstar"] for r in s["runs"]] == [0.75, 0.87]
+    monkeypatch.setattr(benchsuite.simulate, "make_solver", lambda c, *a, **k: made.append(c.name) or
+                        types.SimpleNamespace(name="euler2d", settings=dict(mesh="coarse")))
+    s, ctx = run_study(responses.STUDY, tmp_path, {"vstars": "0.75,0.87"}, command="test responses", quiet=True)
+    out = tmp_path / "isogai-a" / "euler2d"
+    assert (out / "responses_vs_vstar.png").exists() and (out / "responses_vs_vstar.json").exists()
+    assert [r["vstar"] for r in s["runs"]] == [0.75, 0.87] and made == ["isogai-a"] and ctx.computed == 2
     assert s["runs"][0]["growth_rate"] == pytest.approx(-0.06) and s["runs"][1]["steps"] == 40
+    again, ctx = run_study(responses.STUDY, tmp_path, {"vstars": "0.75,0.87"}, command="test responses", quiet=True)
+    assert made == ["isogai-a"] and ctx.reused == 2
+    assert [{k: v for k, v in r.items() if k != "wall_time_s"} for r in again["runs"]] == \
+        [{k: v for k, v in r.items() if k != "wall_time_s"} for r in s["runs"]]

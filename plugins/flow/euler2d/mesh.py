@@ -290,7 +290,7 @@ def make_mesh(airfoil: str, level: str = "coarse", far_field: float | None = Non
 
     ``far_field`` (chords) moves the outer boundary from the level's 100 chords, with the level's
     ``nj`` layers and wall spacing (the layers' growth ratio changes to reach it): the far-field
-    study of :func:`~benchsuite_plugins.flow.euler2d.validation.steady_report`."""
+    study (:mod:`~benchsuite_plugins.flow.euler2d.studies.steady`)."""
     _section(airfoil)  # unknown name -> BenchsuiteError
     return _make_mesh_cached(airfoil.strip().lower(), level, None if far_field is None else float(far_field))
 
