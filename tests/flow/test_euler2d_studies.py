@@ -10,7 +10,10 @@ computing anything.
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
+
+import pytest
 
 from benchsuite.cli import main
 from benchsuite.plugins import default_registry
@@ -56,3 +59,18 @@ def test_a_second_run_reuses_the_units_and_force_recomputes_them(tmp_path, capsy
 def test_an_unknown_option_names_the_known_ones(tmp_path, capsys):
     assert main(["validate", "euler2d-mesh", "--reports", str(tmp_path), "--set", "level=coarse"]) != 0
     assert "known: airfoils, figure, levels" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", STUDIES)
+def test_each_committed_report_is_rebuilt_from_its_committed_units(name, tmp_path):
+    """Issue 20, item 6: the units behind every committed euler2d report are committed beside it, so
+    a fresh clone rebuilds the report without computing (and no unit is over 1 MB)."""
+    from benchsuite.validate import run_study
+
+    study = default_registry().study(name)
+    units = ROOT / "reports" / study.out / "units"
+    assert units.is_dir(), f"{units}: the committed report's units are missing"
+    assert max(p.stat().st_size for p in units.rglob("*.json")) < 1_000_000
+    shutil.copytree(units, tmp_path / study.out / "units")
+    _, ctx = run_study(study, tmp_path, quiet=True)
+    assert ctx.computed == 0 and ctx.reused > 0

@@ -12,6 +12,9 @@ The package is laid out as Taichi's own ``euler`` example splits a solver:
     The same residual in vectorised numpy, the cross-check and the baseline of the benchmarks.
 ``solver``
     :class:`~benchsuite_plugins.flow.euler2d.solver.Euler2D`, the ``FlowSolver`` plugin.
+``studies``
+    The validation studies (``benchsuite validate euler2d-mesh``, ``-steady``, ``-ct5``, ``-responses``,
+    ``-transonic-dip``), registered through ``benchsuite_studies``.
 
 Taichi is initialised once, lazily, by :func:`ensure_taichi`; importing the package never calls
 ``ti.init``.

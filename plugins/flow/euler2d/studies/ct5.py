@@ -170,7 +170,7 @@ def _loops_figure(ctx: StudyContext, r: PitchingResult, lift_pg: complex, moment
 STUDY = Study(
     name="euler2d-ct5", description="AGARD CT5 pitching loops and first harmonics on euler2d, beside linear theory",
     run=run, out="agard-ct5/euler2d", solver="euler2d",
-    cost="about 7.5 min with the sensitivity runs, the default; 1 min without",
+    cost="about 7 min with the sensitivity runs (the default), 1 min without",
     options={"steps_per_cycle": Setting(48, "physical steps a pitching cycle"),
              "cycles": Setting(3, "pitching cycles from the steady state (harmonics of the last)"),
              "sensitivity": Setting(True, "also run with twice the steps a cycle and on the next finer mesh")})
