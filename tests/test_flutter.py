@@ -75,3 +75,26 @@ def test_a_parasitic_modes_root_is_no_flutter_speed(monkeypatch):
         res = find_flutter(c, flow, "ealm4", 80, vstar_guess=0.83)
         assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, rel=1e-5)
         assert res.parasitic_root is None and res.flutter_frequency == pytest.approx(1.02 * wf)
+
+
+def test_benchsuite_flutter_and_a_sweep_unit_find_the_same_root(tmp_path, capsys):
+    """One search for everyone (issue 20): `benchsuite flutter` and the sweep's flutter unit of the same
+    configuration (case, solver, scheme, N, periods, start at the reference, the default search) give
+    the same root to the last digit, and the same runs."""
+    import json
+
+    from benchsuite.cli import main
+    from benchsuite.executors import SerialExecutor
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan, run_sweep
+
+    rc = main(["flutter", "--case", "typical-section", "--scheme", "hlm2", "--n-per-period", "40", "--periods", "6",
+               "--json"])
+    cli = json.loads(capsys.readouterr().out)
+    assert rc == 0 and cli["status"] == "ok"
+    plan = make_plan(resolve_case("typical-section"), "theodorsen", ["hlm2"], [40], periods=6.0, tables="convergence")
+    out = run_sweep(plan, ResultsStore(tmp_path), SerialExecutor())
+    (cfg, rec), = out.analysis.flutter.values()
+    assert rec.result["flutter_speed_index"] == cli["flutter_speed_index"]
+    assert rec.result["flutter_frequency"] == cli["flutter_frequency"]
+    assert rec.result["n_runs"] == cli["runs"]

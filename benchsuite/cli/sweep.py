@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from benchsuite import report, sweep
 from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,

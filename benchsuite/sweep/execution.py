@@ -55,7 +55,7 @@ class _Progress:
         self.eta = "-"
         if enabled:
             from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             con = Console(stderr=True)
             if not con.is_terminal:
