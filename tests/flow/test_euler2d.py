@@ -630,9 +630,16 @@ def test_agard_ct5_pitching_first_harmonics():
     k = w c / 2U = 0.0814 (Landon, AGARD-R-702, 1982, data set 3).
 
     The first harmonics of cl and cm (about the quarter chord) are computed over the third cycle.
-    The bounds are those of the physics (lift amplitude between the incompressible flat-plate
-    value 2 pi |C(k)| and the Prandtl-Glauert quasi-steady slope; lift lags the motion; a small
-    moment), not a digitised data set.  No published first-harmonic values could be pinned: a
+    The bounds are those of the physics, each from a theory this code does not use (Theodorsen's
+    incompressible flat plate at this k and pivot, ``theodorsen_pitching``: lift 5.47/rad lagging
+    3.3 deg, moment 0.128/rad at -88 deg; the Prandtl-Glauert quasi-steady slope 2 pi / beta = 9.58/rad),
+    not a digitised data set: compressibility raises the lift above the incompressible amplitude and
+    below the quasi-steady one and lags it more than incompressible flow does (by less than 45 deg);
+    the moment is larger than the incompressible one, a small part of the lift, and lags the motion in
+    the quadrant of pitch damping (its out-of-phase part opposes the pitch rate).  Measured at e9d76d9:
+    8.23/rad at -21.5 deg, 0.277/rad at -110.7 deg; the report's sensitivity study bounds the numerical
+    error far inside these bands (twice the steps: +0.15 %, -0.11 %; the medium mesh: +0.32 % and
+    -0.14 deg, -0.68 % and -1.8 deg).  No published first-harmonic values could be pinned: a
     search of the stored public pages, documentation and code (for Landon's AGARD-R-702 data set 3,
     Davis 1982, Venkatakrishnan & Jameson, AIAA J. 26(8) 1988, Batina 1989/1990, Kim & Lee) found
     none of their tables, and numbers quoted from memory are not a source.  Pin them here once
@@ -647,9 +654,13 @@ def test_agard_ct5_pitching_first_harmonics():
     amp_cm, ph_cm = abs(r.cm1), math.degrees(np.angle(r.cm1))
     print(f"CT5: |cl1|/alpha1 = {amp_cl:.3f} /rad, phase {ph_cl:.1f} deg; |cm1|/alpha1 = {amp_cm:.4f} /rad, "
           f"phase {ph_cm:.1f} deg; pseudo-iterations/step {r.pseudo_per_step:.1f}")
-    assert 2.0 * math.pi * 0.85 < amp_cl < 2.0 * math.pi / math.sqrt(1 - mach**2) * 1.3
-    assert -40.0 < ph_cl < 5.0
-    assert amp_cm < 0.1 * amp_cl
+    from benchsuite_plugins.flow.euler2d.studies.pitching import theodorsen_pitching
+
+    lift_inc, moment_inc = theodorsen_pitching(CT5.k, -0.5)
+    assert abs(lift_inc) < amp_cl < 2.0 * math.pi / math.sqrt(1 - mach**2)
+    assert -45.0 < ph_cl < math.degrees(np.angle(lift_inc))          # lags, and more than incompressible flow
+    assert abs(moment_inc) < amp_cm < 0.05 * amp_cl
+    assert -160.0 < ph_cm < -60.0                                     # pitch damping's quadrant
 
 
 def _pitching_step_errors(airfoil, mach, time_order, pseudo_tol=1e-4):
