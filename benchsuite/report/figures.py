@@ -156,7 +156,9 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
         ax.set_yticks(_symlog_ticks(lin, float(np.max(qa[np.isfinite(qa)], initial=lin))))
     short = ("diverged" if r.result["status"] != "ok" else "σ too high" if "above the band" in why
              else "over-damped" if "below the band" in why else why)
-    ax.set_title(f"{s}: N = {ss.scan.below} at {label}: {short}", fontsize=9)
+    stab = ss.stability()[0] if hasattr(ss, "stability") else None
+    ax.set_title(f"{s}: N = {ss.scan.below} at {label}: {short}"
+                 + (f" (stability limit {stab})" if stab is not None else ""), fontsize=9)
     ax.set_ylabel("|α| envelope (rad)" if envelope else "α (rad)")
     ax.legend(fontsize=7, loc="best")
 
