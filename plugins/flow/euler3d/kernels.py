@@ -1,0 +1,599 @@
+"""The cell-centred JST discretisation on a deforming O-H grid around a wing, as Taichi kernels.
+
+Residual
+--------
+euler2d's residual (:mod:`benchsuite_plugins.flow.euler2d.kernels`, after Jameson, Schmidt & Turkel,
+AIAA 81-1259, eqns 9-13; Blazek 2005, sec. 4.3.1) with a third direction: for cell
+:math:`(i, j, k)` of volume :math:`V`,
+
+.. math::
+    V \\frac{dU}{dt} + R = 0, \\qquad
+    R = \\sum_{d \\in \\{i, j, k\\}} \\hat H_{d+1/2} - \\hat H_{d-1/2}, \\qquad
+    \\hat H_{i+1/2} = \\tfrac12 \\left[H(U_i) + H(U_{i+1})\\right]_{\\mathbf{S}, V_g} - d_{i+1/2},
+
+    d_{i+1/2} = \\lambda_{i+1/2} \\left[\\varepsilon^{(2)} \\delta U
+        - \\varepsilon^{(4)} \\left((U_{i+2} - U_{i-1}) - 3 \\, \\delta U\\right)\\right], \\qquad
+    \\delta U = U_{i+1} - U_i,
+
+    \\varepsilon^{(2)} = \\kappa^{(2)} \\max(\\nu_i, \\nu_{i+1}), \\quad
+    \\varepsilon^{(4)} = \\max(0, \\kappa^{(4)} - \\varepsilon^{(2)}), \\quad
+    \\lambda = |\\bar{\\mathbf{u}} \\cdot \\mathbf{S} - V_g| + \\bar a |\\mathbf{S}|,
+
+with the pressure sensor :math:`\\nu` of each direction taken along that direction (the fourth
+difference is written :math:`(U_{i+2} - U_{i-1}) - 3 \\delta U` so that the flux of a face computed
+from its other side is exactly its negative, which the cut relies on).
+
+Boundaries (explicit boundary faces; stencils past a boundary as noted)
+-----------------------------------------------------------------------
+``i`` periodic (node ``ni`` is node 0).
+
+``j = 0``, cells ``k < k_tip``: the slip wall, flux :math:`(0, p \\mathbf{S}, p V_g)` with the wall
+cell's pressure (the wall's own swept volume gives its normal velocity), no dissipation; across
+it the stencil extrapolates :math:`U_{-1} = 2 U_0 - U_1` and the sensor takes :math:`p_{-1} = p_0`.
+
+``j = 0``, cells ``k >= k_tip``: the cut (the zero-thickness sheet past the closed tip), an
+interior face between cell ``(i, 0, k)`` and cell ``(ni - 1 - i, 0, k)``, whose ``j`` lines
+continue into each other; the face is computed for ``i < ni / 2`` and its negative taken for the
+partner, so the cut conserves bit for bit.
+
+``j = nj`` and ``k = nk``: the characteristic far field
+(:func:`~benchsuite_plugins.flow.euler3d.physics.farfield_state`), no dissipation; the stencil
+extrapolates :math:`U_{n} = 2 U_{n-1} - U_{n-2}`, the sensor takes :math:`p_n = p_{n-1}`.
+
+``k = 0``: the symmetry plane ``y = 0``, by ghost cells that are the mirror images of cells
+``k = 0, 1`` (``rho v`` reversed): the face flux and dissipation are those of an interior face of
+the mirrored full-span grid, which is what makes a half-span solution the half of a symmetric one.
+The plane's nodes must stay on it (then its faces sweep no volume).
+
+Moving, deforming grid: the geometric conservation law
+------------------------------------------------------
+The face swept-volume rates are computed from node positions at two time levels
+(:mod:`~benchsuite_plugins.flow.euler3d.geometry`): each physical step keeps the volumes
+:math:`\\delta V_f^{(m)}` that face ``f`` swept in the last three steps (:meth:`move_grid`), and
+the swept-volume rate is their combination with the backward-difference weights of the time scheme
+(:meth:`face_speeds`),
+
+.. math::
+    V_{g,f} = \\frac{1}{\\Delta t} \\sum_m b_m \\, \\delta V_f^{(m)}, \\qquad
+    b = (1), \\; (\\tfrac32, -\\tfrac12), \\; (\\tfrac{11}{6}, -\\tfrac76, \\tfrac13)
+    \\quad \\text{(BDF1, 2, 3)},
+
+so that with :math:`\\sum_f \\pm \\delta V_f^{(m)} = V^{n+1-m} - V^{n-m}` (exact to round-off)
+
+.. math::
+    \\sum_f \\pm V_{g,f} = \\frac{1}{\\Delta t} \\left(\\phi V^{n+1} - \\sum_m c_m V^{n-m}\\right)
+
+(BDF2: :math:`\\phi = \\tfrac32`, :math:`c = (2, -\\tfrac12)`), which is the discrete geometric
+conservation law of the BDF scheme (Thomas & Lombard, AIAA J. 17(10), 1979; for BDF2 the
+swept-volume form of Geuzaine, Grandmont & Farhat, J. Comput. Phys. 191, 2003): a uniform flow
+makes every face flux :math:`U_\\infty (\\mathbf{u}_\\infty \\cdot \\mathbf{S}_f - V_{g,f})` plus
+pressure terms that cancel by :math:`\\sum_f \\mathbf{S}_f = 0`, so the unsteady residual below
+vanishes.  Node velocities with the midpoint normal would satisfy it only for a scheme whose time
+derivative of the volume is the midpoint one (BDF1 with linear motion); swept volumes satisfy it
+for any motion of the nodes.
+
+Pseudo time
+-----------
+Dual time stepping with BDF in physical time as in euler2d, with the volumes of the time levels
+(the grid deforms):
+
+.. math::
+    R^*(U) = R(U) + \\frac{1}{\\Delta t} \\left(\\phi V^{n+1} U - S^n\\right), \\qquad
+    S^n = \\sum_m c_m V^{n-m} U^{n-m}
+
+(:meth:`new_step`), marched to :math:`R^* = 0` by euler2d's five-stage hybrid scheme (Martinelli &
+Jameson, AIAA 88-0414) with the physical-time term point-implicit (Melson, Sanetrik & Atkins, NASA
+TM-107746),
+
+.. math::
+    U^{(k)} = U^{(0)} - \\frac{\\alpha_k \\, \\Delta\\tau R^*_k / V}{1 + \\alpha_k \\phi \\Delta\\tau / \\Delta t},
+
+the dissipation evaluated at stages 1, 3, 5 and blended with :math:`\\beta`, and local pseudo-time
+steps :math:`\\Delta\\tau = \\mathrm{CFL} \\, V / (\\Lambda_i + \\Lambda_j + \\Lambda_k)`,
+:math:`\\Lambda_d = |\\mathbf{u} \\cdot \\bar{\\mathbf{S}}_d - \\bar V_{g,d}| + a |\\bar{\\mathbf{S}}_d|` with
+:math:`\\bar{\\mathbf{S}}_d` the mean of the cell's two faces of direction ``d``.  Not yet here (the
+solver's work): implicit residual smoothing, the multigrid forcing and coarse levels.
+
+Layout and loops
+----------------
+Nodes ``X[i, j, k]`` of shape ``(ni + 1, nj + 1, nk + 1)``; cells ``(ni, nj, nk)``, ``k`` fastest in
+memory.  Faces ``Si[i, j, k]`` between cells ``i`` and ``i + 1`` (``+i`` normal), ``Sj[i, J, k]``
+below cell ``J`` (``J = 0`` wall or cut, ``J = nj`` far field), ``Sk[i, j, K]`` below cell ``K``
+(``K = 0`` symmetry, ``K = nk`` far field).  The residual is four flat parallel loops in one
+kernel, the primitive variables and then one per face direction (flux minus dissipation into
+``Fi, Fj, Fk``: every face once), and a loop over cells that sums them.
+"""
+
+
+import numpy as np
+import taichi as ti
+
+# dimension-independent Taichi set-up and task sizing, shared with euler2d for now
+from benchsuite_plugins.flow.euler2d import ensure_taichi, taichi_threads
+from benchsuite_plugins.flow.euler2d.kernels import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size
+from benchsuite_plugins.flow.euler3d.geometry import hex_volume, quad_vector
+from benchsuite_plugins.flow.euler3d.physics import (
+    GAMMA,
+    ale_flux,
+    farfield_state,
+    freestream,
+    mirror_y,
+    pressure_sensor,
+    primitive,
+    vec3,
+    vec5,
+)
+
+__all__ = ["BDF_SWEPT_WEIGHTS", "Euler3DKernels"]
+
+# b_m of the face speeds (module notes) and (phi, c_1, c_2, c_3) of the BDF source, by order
+BDF_SWEPT_WEIGHTS = {1: (1.0, 0.0, 0.0), 2: (1.5, -0.5, 0.0), 3: (11.0 / 6.0, -7.0 / 6.0, 1.0 / 3.0)}
+BDF_COEFFICIENTS = {1: (1.0, 1.0, 0.0, 0.0), 2: (1.5, 2.0, -0.5, 0.0), 3: (11.0 / 6.0, 3.0, -1.5, 1.0 / 3.0)}
+
+
+@ti.data_oriented
+class Euler3DKernels:
+    """Fields and kernels of the discretisation on one O-H grid (module notes).
+
+    Parameters
+    ----------
+    X : ndarray, shape (ni + 1, nj + 1, nk + 1, 3)
+        Node coordinates (``X[ni] == X[0]``); ``ni`` even; right-handed (positive volumes).
+    k_tip : int
+        First spanwise cell layer whose ``j = 0`` face is the cut (``nk``: no cut).
+    transparent_wall : bool
+        Replace the slip wall by a characteristic far field (only for the free-stream test).
+    serial : bool, optional
+        Run every loop on the calling thread (default: grids under euler2d's ``SERIAL_CELLS``,
+        or Taichi on one thread).
+    """
+
+    def __init__(self, X: np.ndarray, k_tip: int, transparent_wall: bool = False, serial=None):
+        ensure_taichi()
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        if X.ndim != 4 or X.shape[-1] != 3 or min(X.shape[:3]) < 5:
+            raise ValueError(f"euler3d: nodes must have shape (ni+1, nj+1, nk+1, 3) with ni, nj, nk >= 4, "
+                             f"got {X.shape}")
+        ni, nj, nk = (s - 1 for s in X.shape[:3])
+        if ni % 2 or not np.array_equal(X[0], X[-1]):
+            raise ValueError("euler3d: i must be periodic (X[ni] == X[0]) with ni even (the cut pairs i, ni-1-i)")
+        if not 0 <= int(k_tip) <= nk:
+            raise ValueError(f"euler3d: k_tip {k_tip} outside 0..{nk}")
+        self.ni, self.nj, self.nk, self.k_tip = ni, nj, nk, int(k_tip)
+        self.n_cells = ni * nj * nk
+        threads = taichi_threads() or 1
+        self.serial = bool(self.n_cells < SERIAL_CELLS or threads == 1) if serial is None else bool(serial)
+        self.bd = task_size(self.n_cells, TASKS_PER_THREAD * threads)
+        self.transparent_wall = int(bool(transparent_wall))
+        V3 = lambda shape: ti.Vector.field(3, ti.f64, shape=shape)  # noqa: E731
+        V5 = lambda shape: ti.Vector.field(5, ti.f64, shape=shape)  # noqa: E731
+        S = lambda shape: ti.field(ti.f64, shape=shape)  # noqa: E731
+        cells, fi, fj, fk = (ni, nj, nk), (ni, nj, nk), (ni, nj + 1, nk), (ni, nj, nk + 1)
+        self.X, self.Xnew = V3(X.shape[:3]), V3(X.shape[:3])
+        self.Si, self.Li, self.Vi, self.dVi = V3(fi), S(fi), S(fi), V3(fi)
+        self.Sj, self.Lj, self.Vj, self.dVj = V3(fj), S(fj), S(fj), V3(fj)
+        self.Sk, self.Lk, self.Vk, self.dVk = V3(fk), S(fk), S(fk), V3(fk)
+        self.vol, self.dtau = S(cells), S(cells)
+        self.vn, self.vnm1, self.vnm2 = S(cells), S(cells), S(cells)
+        self.U, self.U0, self.W, self.R, self.Dc, self.Sn = (V5(cells) for _ in range(6))
+        self.Un, self.Unm1, self.Unm2 = V5(cells), V5(cells), V5(cells)
+        self.Fi, self.Fj, self.Fk = V5(fi), V5(fj), V5(fk)  # face flux (minus dissipation in the residual)
+        self.Di, self.Dj, self.Dk = V5(fi), V5(fj), V5(fk)  # face dissipation (stages)
+        self.Winf = ti.Vector.field(5, ti.f64, shape=())
+        self.par = S((2,))  # k2, k4
+        self.bad = ti.field(ti.i32, shape=())
+        self.set_grid(X)
+        self.set_dissipation(0.5, 1.0 / 32.0)
+
+    # --- parameters and grid ----------------------------------------------------------------
+    def set_dissipation(self, k2: float, k4: float) -> None:
+        """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`."""
+        self.par[0] = float(k2)
+        self.par[1] = float(k4)
+
+    def set_freestream(self, mach: float, alpha: float, beta: float = 0.0) -> np.ndarray:
+        """Free stream (:func:`~benchsuite_plugins.flow.euler3d.physics.freestream`); returns it."""
+        w = freestream(mach, alpha, beta)
+        self.Winf[None] = w
+        return w
+
+    def set_grid(self, X: np.ndarray) -> None:
+        """Place the grid at ``X`` at rest: geometry, no swept volumes, past volumes the current one."""
+        self.X.from_numpy(np.ascontiguousarray(X, dtype=np.float64))
+        self._geometry()
+        for f in (self.dVi, self.dVj, self.dVk):
+            f.fill(0.0)
+        for f in (self.Vi, self.Vj, self.Vk):
+            f.fill(0.0)
+        for f in (self.vn, self.vnm1, self.vnm2):
+            f.copy_from(self.vol)
+
+    def move_grid(self, X: np.ndarray) -> None:
+        """Move the nodes to ``X``: the volumes the faces sweep go into the history ``dV`` (the older
+        ones shift), then the geometry of the new position (module notes)."""
+        self.Xnew.from_numpy(np.ascontiguousarray(X, dtype=np.float64))
+        self._sweep()
+        self.X.copy_from(self.Xnew)
+        self._geometry()
+
+    @ti.kernel
+    def face_speeds(self, b0: ti.f64, b1: ti.f64, b2: ti.f64, inv_dt: ti.f64):
+        """Swept-volume rates :math:`V_g = (b_0 \\delta V^{(0)} + b_1 \\delta V^{(1)} + b_2 \\delta V^{(2)}) / \\Delta t`
+        of every face (``BDF_SWEPT_WEIGHTS``; module notes)."""
+        b = vec3(b0, b1, b2) * inv_dt
+        for I in ti.grouped(self.Vi):
+            self.Vi[I] = b.dot(self.dVi[I])
+        for I in ti.grouped(self.Vj):
+            self.Vj[I] = b.dot(self.dVj[I])
+        for I in ti.grouped(self.Vk):
+            self.Vk[I] = b.dot(self.dVk[I])
+
+    @ti.kernel
+    def _geometry(self):
+        for i, j, k in self.Si:
+            S = quad_vector(self.X[i + 1, j, k], self.X[i + 1, j + 1, k], self.X[i + 1, j + 1, k + 1],
+                            self.X[i + 1, j, k + 1])
+            self.Si[i, j, k] = S
+            self.Li[i, j, k] = S.norm()
+        for i, j, k in self.Sj:
+            S = quad_vector(self.X[i, j, k], self.X[i, j, k + 1], self.X[i + 1, j, k + 1], self.X[i + 1, j, k])
+            self.Sj[i, j, k] = S
+            self.Lj[i, j, k] = S.norm()
+        for i, j, k in self.Sk:
+            S = quad_vector(self.X[i, j, k], self.X[i + 1, j, k], self.X[i + 1, j + 1, k], self.X[i, j + 1, k])
+            self.Sk[i, j, k] = S
+            self.Lk[i, j, k] = S.norm()
+        X = ti.static(self.X)
+        for i, j, k in self.vol:
+            self.vol[i, j, k] = hex_volume(X[i, j, k], X[i + 1, j, k], X[i, j + 1, k], X[i + 1, j + 1, k],
+                                           X[i, j, k + 1], X[i + 1, j, k + 1], X[i, j + 1, k + 1],
+                                           X[i + 1, j + 1, k + 1])
+
+    @ti.kernel
+    def _sweep(self):
+        A = ti.static(self.X)
+        B = ti.static(self.Xnew)
+        for i, j, k in self.dVi:  # hexahedron (t, j, k) over the face at node plane i + 1
+            I = i + 1
+            dv = hex_volume(A[I, j, k], B[I, j, k], A[I, j + 1, k], B[I, j + 1, k],
+                            A[I, j, k + 1], B[I, j, k + 1], A[I, j + 1, k + 1], B[I, j + 1, k + 1])
+            self.dVi[i, j, k] = vec3(dv, self.dVi[i, j, k][0], self.dVi[i, j, k][1])
+        for i, j, k in self.dVj:  # hexahedron (t, k, i)
+            dv = hex_volume(A[i, j, k], B[i, j, k], A[i, j, k + 1], B[i, j, k + 1],
+                            A[i + 1, j, k], B[i + 1, j, k], A[i + 1, j, k + 1], B[i + 1, j, k + 1])
+            self.dVj[i, j, k] = vec3(dv, self.dVj[i, j, k][0], self.dVj[i, j, k][1])
+        for i, j, k in self.dVk:  # hexahedron (t, i, j)
+            dv = hex_volume(A[i, j, k], B[i, j, k], A[i + 1, j, k], B[i + 1, j, k],
+                            A[i, j + 1, k], B[i, j + 1, k], A[i + 1, j + 1, k], B[i + 1, j + 1, k])
+            self.dVk[i, j, k] = vec3(dv, self.dVk[i, j, k][0], self.dVk[i, j, k][1])
+
+    # --- state helpers ----------------------------------------------------------------------
+    @ti.kernel
+    def fill(self, rho: ti.f64, u: ti.f64, v: ti.f64, w: ti.f64, p: ti.f64):
+        """A uniform state ``(rho, u, v, w, p)`` in every cell."""
+        for I in ti.grouped(self.U):
+            self.U[I] = vec5(rho, rho * u, rho * v, rho * w, p / (GAMMA - 1.0) + 0.5 * rho * (u * u + v * v + w * w))
+
+    @ti.kernel
+    def new_step(self, c1: ti.f64, c2: ti.f64, c3: ti.f64, extrapolate: ti.i32):
+        """Start of a physical step, before :meth:`move_grid`: the time levels shift (``U^n = U``,
+        ``V^n = V`` of the grid still at ``t_n``, ...), the BDF source is
+        :math:`S^n = c_1 V^n U^n + c_2 V^{n-1} U^{n-1} + c_3 V^{n-2} U^{n-2}` (``BDF_COEFFICIENTS``), and
+        with ``extrapolate`` the initial guess :math:`U = 2 U^n - U^{n-1}`."""
+        for I in ti.grouped(self.U):
+            U0 = self.U[I]
+            U1 = self.Un[I]
+            self.Unm2[I] = self.Unm1[I]
+            self.Unm1[I] = U1
+            self.Un[I] = U0
+            self.vnm2[I] = self.vnm1[I]
+            self.vnm1[I] = self.vn[I]
+            self.vn[I] = self.vol[I]
+            self.Sn[I] = (c1 * self.vn[I]) * U0 + (c2 * self.vnm1[I]) * U1 + (c3 * self.vnm2[I]) * self.Unm2[I]
+            if extrapolate:
+                self.U[I] = 2.0 * U0 - U1
+
+    # --- primitive variables and the pseudo-time step -----------------------------------------
+    @ti.kernel
+    def primitives(self, compute_dt: ti.i32, cfl: ti.f64):
+        """``W = (u, v, w, p, a)`` per cell; with ``compute_dt`` also ``U0 = U`` and the local
+        pseudo-time step (module notes)."""
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            self._primitive_cell(i, j, k, compute_dt, cfl)
+            if compute_dt:
+                self.U0[i, j, k] = self.U[i, j, k]
+
+    @ti.func
+    def _primitive_cell(self, i, j, k, compute_dt, cfl):
+        Uc = self.U[i, j, k]
+        W = primitive(Uc)
+        self.W[i, j, k] = W
+        if Uc[0] <= 0.0 or W[3] <= 0.0 or not (Uc[0] == Uc[0]):
+            self.bad[None] = 1
+        if compute_dt:
+            im = ti.select(i > 0, i - 1, self.ni - 1)
+            q = vec3(W[0], W[1], W[2])
+            lam = (self._lambda(q, W[4], self.Si[im, j, k] + self.Si[i, j, k], self.Vi[im, j, k] + self.Vi[i, j, k])
+                   + self._lambda(q, W[4], self.Sj[i, j, k] + self.Sj[i, j + 1, k],
+                                  self.Vj[i, j, k] + self.Vj[i, j + 1, k])
+                   + self._lambda(q, W[4], self.Sk[i, j, k] + self.Sk[i, j, k + 1],
+                                  self.Vk[i, j, k] + self.Vk[i, j, k + 1]))
+            self.dtau[i, j, k] = cfl * self.vol[i, j, k] / lam
+
+    @ti.func
+    def _lambda(self, q, a, S2, V2):
+        """Spectral radius :math:`|\\mathbf{u} \\cdot \\bar{\\mathbf{S}} - \\bar V_g| + a |\\bar{\\mathbf{S}}|` from
+        the sums ``S2, V2`` of a cell's two opposite faces."""
+        return 0.5 * (ti.abs(q.dot(S2) - V2) + a * S2.norm())
+
+    # --- faces --------------------------------------------------------------------------------
+    @ti.func
+    def _central(self, U0, W0, U1, W1, S, Vg):
+        return 0.5 * (ale_flux(U0, W0, S, Vg) + ale_flux(U1, W1, S, Vg))
+
+    @ti.func
+    def _diss(self, Um, U0, U1, Upp, W0, W1, S, Vg, L, nu0, nu1):
+        """JST dissipation through the face between ``U0`` and ``U1`` (``Um, Upp`` the outer states)."""
+        e2 = self.par[0] * ti.max(nu0, nu1)
+        e4 = ti.max(0.0, self.par[1] - e2)
+        lam = (ti.abs(0.5 * ((W0[0] + W1[0]) * S[0] + (W0[1] + W1[1]) * S[1] + (W0[2] + W1[2]) * S[2]) - Vg)
+               + 0.5 * (W0[4] + W1[4]) * L)
+        dU = U1 - U0
+        return lam * (e2 * dU - e4 * ((Upp - Um) - 3.0 * dU))
+
+    @ti.func
+    def _store(self, Fb: ti.template(), Db: ti.template(), I, F, D, split: ti.template()):
+        if ti.static(split):
+            Fb[I] = F
+            Db[I] = D
+        else:
+            Fb[I] = F - D
+
+    @ti.func
+    def _p(self, i, j, k):
+        return self.W[i, j, k][3]
+
+    @ti.func
+    def _nu_j(self, i, j, k):
+        """Sensor along ``j`` (across the cut at ``j = 0`` for ``k >= k_tip``)."""
+        pm = 0.0
+        if j > 0:
+            pm = self._p(i, j - 1, k)
+        elif k >= self.k_tip:
+            pm = self._p(self.ni - 1 - i, 0, k)
+        else:
+            pm = self._p(i, 0, k)
+        return pressure_sensor(pm, self._p(i, j, k), self._p(i, ti.min(j + 1, self.nj - 1), k))
+
+    @ti.func
+    def _nu_k(self, i, j, k):
+        """Sensor along ``k`` (the mirror ghost has the same pressure: ``p_{-1} = p_0``)."""
+        return pressure_sensor(self._p(i, j, ti.max(k - 1, 0)), self._p(i, j, k),
+                               self._p(i, j, ti.min(k + 1, self.nk - 1)))
+
+    @ti.func
+    def _i_faces(self, diss, split: ti.template()):
+        ni = self.ni
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            im = ti.select(i > 0, i - 1, ni - 1)
+            ip = ti.select(i < ni - 1, i + 1, 0)
+            ipp = ti.select(ip < ni - 1, ip + 1, 0)
+            U0 = self.U[i, j, k]
+            W0 = self.W[i, j, k]
+            U1 = self.U[ip, j, k]
+            W1 = self.W[ip, j, k]
+            S = self.Si[i, j, k]
+            Vg = self.Vi[i, j, k]
+            F = self._central(U0, W0, U1, W1, S, Vg)
+            D = vec5(0.0)
+            if diss:
+                pm, p0, p1, pp = self._p(im, j, k), W0[3], W1[3], self._p(ipp, j, k)
+                D = self._diss(self.U[im, j, k], U0, U1, self.U[ipp, j, k], W0, W1, S, Vg, self.Li[i, j, k],
+                               pressure_sensor(pm, p0, p1), pressure_sensor(p0, p1, pp))
+            self._store(self.Fi, self.Di, (i, j, k), F, D, split)
+
+    @ti.func
+    def _cut_face(self, i, k, diss):
+        """Flux and dissipation through the cut below cell ``(i, 0, k)``, ``i < ni / 2``, from its partner
+        ``(ni - 1 - i, 0, k)``."""
+        ia = self.ni - 1 - i
+        U0 = self.U[ia, 0, k]
+        W0 = self.W[ia, 0, k]
+        U1 = self.U[i, 0, k]
+        W1 = self.W[i, 0, k]
+        S = self.Sj[i, 0, k]
+        Vg = self.Vj[i, 0, k]
+        F = self._central(U0, W0, U1, W1, S, Vg)
+        D = vec5(0.0)
+        if diss:
+            D = self._diss(self.U[ia, 1, k], U0, U1, self.U[i, 1, k], W0, W1, S, Vg, self.Lj[i, 0, k],
+                           self._nu_j(ia, 0, k), self._nu_j(i, 0, k))
+        return F, D
+
+    @ti.func
+    def _j_faces(self, diss, split: ti.template()):
+        ni, nj = self.ni, self.nj
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, J, k in ti.ndrange(self.ni, self.nj + 1, self.nk):
+            F = vec5(0.0)
+            D = vec5(0.0)
+            if J == 0:
+                if k >= self.k_tip:  # the cut: computed once per pair of cells
+                    if i < ni // 2:
+                        F, D = self._cut_face(i, k, diss)
+                    else:
+                        F, D = self._cut_face(ni - 1 - i, k, diss)
+                        F = -F
+                        D = -D
+                else:
+                    F = self._wall_flux(i, k)
+            elif J == nj:
+                F = self._farfield_flux(self.U[i, nj - 1, k], self.W[i, nj - 1, k], self.Sj[i, J, k],
+                                        self.Lj[i, J, k], self.Vj[i, J, k])
+            else:
+                U0 = self.U[i, J - 1, k]
+                W0 = self.W[i, J - 1, k]
+                U1 = self.U[i, J, k]
+                W1 = self.W[i, J, k]
+                S = self.Sj[i, J, k]
+                Vg = self.Vj[i, J, k]
+                F = self._central(U0, W0, U1, W1, S, Vg)
+                if diss:
+                    Um = vec5(0.0)
+                    if J >= 2:
+                        Um = self.U[i, J - 2, k]
+                    elif k >= self.k_tip:
+                        Um = self.U[ni - 1 - i, 0, k]
+                    else:
+                        Um = 2.0 * U0 - U1
+                    Upp = 2.0 * U1 - U0
+                    if J + 1 < nj:
+                        Upp = self.U[i, J + 1, k]
+                    D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lj[i, J, k],
+                                   self._nu_j(i, J - 1, k), self._nu_j(i, J, k))
+            self._store(self.Fj, self.Dj, (i, J, k), F, D, split)
+
+    @ti.func
+    def _wall_flux(self, i, k):
+        """Slip wall below cell ``(i, 0, k)``: :math:`(0, p \\mathbf{S}, p V_g)` (or, transparent, the far field)."""
+        S = self.Sj[i, 0, k]
+        Vg = self.Vj[i, 0, k]
+        U0 = self.U[i, 0, k]
+        W0 = self.W[i, 0, k]
+        F = vec5(0.0)
+        if self.transparent_wall:
+            Ub = farfield_state(U0, W0, -S, self.Lj[i, 0, k], -Vg, self.Winf[None])
+            F = ale_flux(Ub, primitive(Ub), S, Vg)
+        else:
+            p = W0[3]
+            F = vec5(0.0, p * S[0], p * S[1], p * S[2], p * Vg)
+        return F
+
+    @ti.func
+    def _farfield_flux(self, U0, W0, S, L, Vg):
+        Ub = farfield_state(U0, W0, S, L, Vg, self.Winf[None])
+        return ale_flux(Ub, primitive(Ub), S, Vg)
+
+    @ti.func
+    def _k_faces(self, diss, split: ti.template()):
+        nk = self.nk
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, K in ti.ndrange(self.ni, self.nj, self.nk + 1):
+            F = vec5(0.0)
+            D = vec5(0.0)
+            S = self.Sk[i, j, K]
+            Vg = self.Vk[i, j, K]
+            if K == nk:
+                F = self._farfield_flux(self.U[i, j, nk - 1], self.W[i, j, nk - 1], S, self.Lk[i, j, K], Vg)
+            else:
+                U1 = self.U[i, j, K]
+                W1 = self.W[i, j, K]
+                U0 = vec5(0.0)
+                W0 = vec5(0.0)
+                Um = vec5(0.0)
+                if K == 0:  # symmetry plane: mirror ghosts of cells 0 and 1
+                    U0 = mirror_y(U1)
+                    W0 = vec5(W1[0], -W1[1], W1[2], W1[3], W1[4])
+                    Um = mirror_y(self.U[i, j, 1])
+                else:
+                    U0 = self.U[i, j, K - 1]
+                    W0 = self.W[i, j, K - 1]
+                    if K >= 2:
+                        Um = self.U[i, j, K - 2]
+                    else:
+                        Um = mirror_y(U0)
+                F = self._central(U0, W0, U1, W1, S, Vg)
+                if diss:
+                    Upp = 2.0 * U1 - U0
+                    if K + 1 < nk:
+                        Upp = self.U[i, j, K + 1]
+                    nu1 = self._nu_k(i, j, K)
+                    nu0 = nu1
+                    if K > 0:
+                        nu0 = self._nu_k(i, j, K - 1)
+                    D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lk[i, j, K], nu0, nu1)
+            self._store(self.Fk, self.Dk, (i, j, K), F, D, split)
+
+    @ti.func
+    def _face_sum(self, Fi: ti.template(), Fj: ti.template(), Fk: ti.template(), i, j, k):
+        im = ti.select(i > 0, i - 1, self.ni - 1)
+        return (Fi[i, j, k] - Fi[im, j, k] + Fj[i, j + 1, k] - Fj[i, j, k] + Fk[i, j, k + 1] - Fk[i, j, k])
+
+    # --- residual --------------------------------------------------------------------------
+    def residual(self) -> None:
+        """The residual ``R(U)`` into ``self.R`` (no time term)."""
+        self.residual_fused(0.0, 0.0)
+
+    @ti.kernel
+    def residual_fused(self, phi: ti.f64, inv_dt: ti.f64):
+        """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the three face
+        loops, the sum over each cell's faces (module notes)."""
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            self.W[i, j, k] = primitive(self.U[i, j, k])
+        self._i_faces(True, False)
+        self._j_faces(True, False)
+        self._k_faces(True, False)
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            r = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
+            if phi != 0.0 or inv_dt != 0.0:
+                r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
+            self.R[i, j, k] = r
+
+    # --- pseudo-time stage ------------------------------------------------------------------
+    @ti.kernel
+    def stage(self, alpha: ti.f64, beta: ti.f64, phi: ti.f64, inv_dt: ti.f64, last: ti.i32, cfl: ti.f64) -> ti.f64:
+        """One Runge-Kutta stage (module notes); returns ``sum (R*_rho / V)^2`` of the stage's input.
+
+        Expects ``W`` current for ``U``, ``U0`` and ``dtau`` of the iteration; leaves ``U``, ``W`` and, at the
+        ``last`` stage, ``U0 = U`` and the new ``dtau``."""
+        diss = beta > 0.0
+        self._i_faces(diss, True)
+        self._j_faces(diss, True)
+        self._k_faces(diss, True)
+        total = 0.0
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            conv = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
+            D = self.Dc[i, j, k]
+            if diss:
+                D = self._face_sum(self.Di, self.Dj, self.Dk, i, j, k)
+                if beta < 1.0:
+                    D = beta * D + (1.0 - beta) * self.Dc[i, j, k]
+                self.Dc[i, j, k] = D
+            V = self.vol[i, j, k]
+            r = conv - D + inv_dt * (phi * V * self.U0[i, j, k] - self.Sn[i, j, k])
+            total += (r[0] / V) ** 2
+            dt = self.dtau[i, j, k]
+            a = alpha / (1.0 + alpha * phi * dt * inv_dt)
+            Uc = self.U0[i, j, k] - (a * dt / V) * r
+            self.U[i, j, k] = Uc
+            if last:
+                self.U0[i, j, k] = Uc
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
+        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
+            self._primitive_cell(i, j, k, last, cfl)
+        return total
+
+    # --- sequences of kernels ---------------------------------------------------------------
+    def begin_pseudo(self, cfl: float) -> None:
+        """Primitives, pseudo-time step and ``U0 = U`` before the first pseudo-iteration."""
+        self.primitives(1, cfl)
+
+    def pseudo_iteration(self, cfl: float, phi: float = 0.0, inv_dt: float = 0.0) -> float:
+        """One five-stage pseudo-time iteration; returns the RMS of ``R*_rho / V`` at its first stage."""
+        norm = 0.0
+        for s in range(5):
+            ssq = self.stage(RK5_ALPHA[s], RK5_BETA[s], phi, inv_dt, int(s == 4), cfl)
+            if s == 0:
+                norm = float(np.sqrt(ssq / self.n_cells))
+        return norm
+
+    def take_bad(self) -> bool:
+        """Whether a negative density or pressure (or NaN) was seen since the last call."""
+        b = bool(self.bad[None])
+        self.bad[None] = 0
+        return b
