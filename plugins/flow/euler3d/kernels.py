@@ -164,6 +164,7 @@ class Euler3DKernels:
         threads = taichi_threads() or 1
         self.serial = bool(self.n_cells < SERIAL_CELLS or threads == 1) if serial is None else bool(serial)
         self.bd = task_size(self.n_cells, TASKS_PER_THREAD * threads)
+        self.bd_cols = task_size(ni * nj, TASKS_PER_THREAD * threads)
         self.transparent_wall = int(bool(transparent_wall))
         V3 = lambda shape: ti.Vector.field(3, ti.f64, shape=shape)  # noqa: E731
         V5 = lambda shape: ti.Vector.field(5, ti.f64, shape=shape)  # noqa: E731
@@ -298,11 +299,14 @@ class Euler3DKernels:
     def primitives(self, compute_dt: ti.i32, cfl: ti.f64):
         """``W = (u, v, w, p, a)`` per cell; with ``compute_dt`` also ``U0 = U`` and the local
         pseudo-time step (module notes)."""
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            self._primitive_cell(i, j, k, compute_dt, cfl)
-            if compute_dt:
-                self.U0[i, j, k] = self.U[i, j, k]
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                self._primitive_cell(i, j, k, compute_dt, cfl)
+                if compute_dt:
+                    self.U0[i, j, k] = self.U[i, j, k]
 
     @ti.func
     def _primitive_cell(self, i, j, k, compute_dt, cfl):
@@ -375,24 +379,27 @@ class Euler3DKernels:
     @ti.func
     def _i_faces(self, diss, split: ti.template()):
         ni = self.ni
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            im = ti.select(i > 0, i - 1, ni - 1)
-            ip = ti.select(i < ni - 1, i + 1, 0)
-            ipp = ti.select(ip < ni - 1, ip + 1, 0)
-            U0 = self.U[i, j, k]
-            W0 = self.W[i, j, k]
-            U1 = self.U[ip, j, k]
-            W1 = self.W[ip, j, k]
-            S = self.Si[i, j, k]
-            Vg = self.Vi[i, j, k]
-            F = self._central(U0, W0, U1, W1, S, Vg)
-            D = vec5(0.0)
-            if diss:
-                pm, p0, p1, pp = self._p(im, j, k), W0[3], W1[3], self._p(ipp, j, k)
-                D = self._diss(self.U[im, j, k], U0, U1, self.U[ipp, j, k], W0, W1, S, Vg, self.Li[i, j, k],
-                               pressure_sensor(pm, p0, p1), pressure_sensor(p0, p1, pp))
-            self._store(self.Fi, self.Di, (i, j, k), F, D, split)
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                im = ti.select(i > 0, i - 1, ni - 1)
+                ip = ti.select(i < ni - 1, i + 1, 0)
+                ipp = ti.select(ip < ni - 1, ip + 1, 0)
+                U0 = self.U[i, j, k]
+                W0 = self.W[i, j, k]
+                U1 = self.U[ip, j, k]
+                W1 = self.W[ip, j, k]
+                S = self.Si[i, j, k]
+                Vg = self.Vi[i, j, k]
+                F = self._central(U0, W0, U1, W1, S, Vg)
+                D = vec5(0.0)
+                if diss:
+                    pm, p0, p1, pp = self._p(im, j, k), W0[3], W1[3], self._p(ipp, j, k)
+                    D = self._diss(self.U[im, j, k], U0, U1, self.U[ipp, j, k], W0, W1, S, Vg, self.Li[i, j, k],
+                                   pressure_sensor(pm, p0, p1), pressure_sensor(p0, p1, pp))
+                self._store(self.Fi, self.Di, (i, j, k), F, D, split)
 
     @ti.func
     def _cut_face(self, i, k, diss):
@@ -415,45 +422,48 @@ class Euler3DKernels:
     @ti.func
     def _j_faces(self, diss, split: ti.template()):
         ni, nj = self.ni, self.nj
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, J, k in ti.ndrange(self.ni, self.nj + 1, self.nk):
-            F = vec5(0.0)
-            D = vec5(0.0)
-            if J == 0:
-                if k >= self.k_tip:  # the cut: computed once per pair of cells
-                    if i < ni // 2:
-                        F, D = self._cut_face(i, k, diss)
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * (self.nj + 1)):
+            i = c // (self.nj + 1)
+            J = c - i * (self.nj + 1)
+            for k in range(self.nk):
+                F = vec5(0.0)
+                D = vec5(0.0)
+                if J == 0:
+                    if k >= self.k_tip:  # the cut: computed once per pair of cells
+                        if i < ni // 2:
+                            F, D = self._cut_face(i, k, diss)
+                        else:
+                            F, D = self._cut_face(ni - 1 - i, k, diss)
+                            F = -F
+                            D = -D
                     else:
-                        F, D = self._cut_face(ni - 1 - i, k, diss)
-                        F = -F
-                        D = -D
+                        F = self._wall_flux(i, k)
+                elif J == nj:
+                    F = self._farfield_flux(self.U[i, nj - 1, k], self.W[i, nj - 1, k], self.Sj[i, J, k],
+                                            self.Lj[i, J, k], self.Vj[i, J, k])
                 else:
-                    F = self._wall_flux(i, k)
-            elif J == nj:
-                F = self._farfield_flux(self.U[i, nj - 1, k], self.W[i, nj - 1, k], self.Sj[i, J, k],
-                                        self.Lj[i, J, k], self.Vj[i, J, k])
-            else:
-                U0 = self.U[i, J - 1, k]
-                W0 = self.W[i, J - 1, k]
-                U1 = self.U[i, J, k]
-                W1 = self.W[i, J, k]
-                S = self.Sj[i, J, k]
-                Vg = self.Vj[i, J, k]
-                F = self._central(U0, W0, U1, W1, S, Vg)
-                if diss:
-                    Um = vec5(0.0)
-                    if J >= 2:
-                        Um = self.U[i, J - 2, k]
-                    elif k >= self.k_tip:
-                        Um = self.U[ni - 1 - i, 0, k]
-                    else:
-                        Um = 2.0 * U0 - U1
-                    Upp = 2.0 * U1 - U0
-                    if J + 1 < nj:
-                        Upp = self.U[i, J + 1, k]
-                    D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lj[i, J, k],
-                                   self._nu_j(i, J - 1, k), self._nu_j(i, J, k))
-            self._store(self.Fj, self.Dj, (i, J, k), F, D, split)
+                    U0 = self.U[i, J - 1, k]
+                    W0 = self.W[i, J - 1, k]
+                    U1 = self.U[i, J, k]
+                    W1 = self.W[i, J, k]
+                    S = self.Sj[i, J, k]
+                    Vg = self.Vj[i, J, k]
+                    F = self._central(U0, W0, U1, W1, S, Vg)
+                    if diss:
+                        Um = vec5(0.0)
+                        if J >= 2:
+                            Um = self.U[i, J - 2, k]
+                        elif k >= self.k_tip:
+                            Um = self.U[ni - 1 - i, 0, k]
+                        else:
+                            Um = 2.0 * U0 - U1
+                        Upp = 2.0 * U1 - U0
+                        if J + 1 < nj:
+                            Upp = self.U[i, J + 1, k]
+                        D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lj[i, J, k],
+                                       self._nu_j(i, J - 1, k), self._nu_j(i, J, k))
+                self._store(self.Fj, self.Dj, (i, J, k), F, D, split)
 
     @ti.func
     def _wall_flux(self, i, k):
@@ -477,44 +487,45 @@ class Euler3DKernels:
         return ale_flux(Ub, primitive(Ub), S, Vg)
 
     @ti.func
+    def _k_face(self, i, j, K, Um, U0, W0, U1, W1, Upp, nu0, nu1, diss, split: ti.template()):
+        """Face ``K`` of column ``(i, j)`` between the states ``U0, U1`` (``Um, Upp`` the stencil's outer ones)."""
+        S = self.Sk[i, j, K]
+        Vg = self.Vk[i, j, K]
+        F = self._central(U0, W0, U1, W1, S, Vg)
+        D = vec5(0.0)
+        if diss:
+            D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lk[i, j, K], nu0, nu1)
+        self._store(self.Fk, self.Dk, (i, j, K), F, D, split)
+
+    @ti.func
     def _k_faces(self, diss, split: ti.template()):
+        """The ``k`` faces, column by column: those whose stencil lies inside the grid in one loop, then
+        the symmetry plane and the face above it (mirror ghosts), the last interior face (extrapolated
+        outer state) and the far field."""
         nk = self.nk
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, K in ti.ndrange(self.ni, self.nj, self.nk + 1):
-            F = vec5(0.0)
-            D = vec5(0.0)
-            S = self.Sk[i, j, K]
-            Vg = self.Vk[i, j, K]
-            if K == nk:
-                F = self._farfield_flux(self.U[i, j, nk - 1], self.W[i, j, nk - 1], S, self.Lk[i, j, K], Vg)
-            else:
-                U1 = self.U[i, j, K]
-                W1 = self.W[i, j, K]
-                U0 = vec5(0.0)
-                W0 = vec5(0.0)
-                Um = vec5(0.0)
-                if K == 0:  # symmetry plane: mirror ghosts of cells 0 and 1
-                    U0 = mirror_y(U1)
-                    W0 = vec5(W1[0], -W1[1], W1[2], W1[3], W1[4])
-                    Um = mirror_y(self.U[i, j, 1])
-                else:
-                    U0 = self.U[i, j, K - 1]
-                    W0 = self.W[i, j, K - 1]
-                    if K >= 2:
-                        Um = self.U[i, j, K - 2]
-                    else:
-                        Um = mirror_y(U0)
-                F = self._central(U0, W0, U1, W1, S, Vg)
-                if diss:
-                    Upp = 2.0 * U1 - U0
-                    if K + 1 < nk:
-                        Upp = self.U[i, j, K + 1]
-                    nu1 = self._nu_k(i, j, K)
-                    nu0 = nu1
-                    if K > 0:
-                        nu0 = self._nu_k(i, j, K - 1)
-                    D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lk[i, j, K], nu0, nu1)
-            self._store(self.Fk, self.Dk, (i, j, K), F, D, split)
+        U = ti.static(self.U)
+        W = ti.static(self.W)
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for K in range(2, nk - 1):
+                self._k_face(i, j, K, U[i, j, K - 2], U[i, j, K - 1], W[i, j, K - 1], U[i, j, K], W[i, j, K],
+                             U[i, j, K + 1], self._nu_k(i, j, K - 1), self._nu_k(i, j, K), diss, split)
+            U0 = U[i, j, 0]
+            W0 = W[i, j, 0]
+            G0 = mirror_y(U0)
+            WG0 = vec5(W0[0], -W0[1], W0[2], W0[3], W0[4])
+            n0 = self._nu_k(i, j, 0)
+            self._k_face(i, j, 0, mirror_y(U[i, j, 1]), G0, WG0, U0, W0, U[i, j, 1], n0, n0, diss, split)
+            self._k_face(i, j, 1, G0, U0, W0, U[i, j, 1], W[i, j, 1], U[i, j, 2], n0, self._nu_k(i, j, 1), diss,
+                         split)
+            Ua = U[i, j, nk - 2]
+            Ub = U[i, j, nk - 1]
+            self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, W[i, j, nk - 1], 2.0 * Ub - Ua,
+                         self._nu_k(i, j, nk - 2), self._nu_k(i, j, nk - 1), diss, split)
+            F = self._farfield_flux(Ub, W[i, j, nk - 1], self.Sk[i, j, nk], self.Lk[i, j, nk], self.Vk[i, j, nk])
+            self._store(self.Fk, self.Dk, (i, j, nk), F, vec5(0.0), split)
 
     @ti.func
     def _face_sum(self, Fi: ti.template(), Fj: ti.template(), Fk: ti.template(), i, j, k):
@@ -530,18 +541,24 @@ class Euler3DKernels:
     def residual_fused(self, phi: ti.f64, inv_dt: ti.f64):
         """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the three face
         loops, the sum over each cell's faces (module notes)."""
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            self.W[i, j, k] = primitive(self.U[i, j, k])
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                self.W[i, j, k] = primitive(self.U[i, j, k])
         self._i_faces(True, False)
         self._j_faces(True, False)
         self._k_faces(True, False)
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            r = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
-            if phi != 0.0 or inv_dt != 0.0:
-                r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
-            self.R[i, j, k] = r
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                r = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
+                if phi != 0.0 or inv_dt != 0.0:
+                    r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
+                self.R[i, j, k] = r
 
     # --- pseudo-time stage ------------------------------------------------------------------
     @ti.kernel
@@ -555,27 +572,33 @@ class Euler3DKernels:
         self._j_faces(diss, True)
         self._k_faces(diss, True)
         total = 0.0
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            conv = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
-            D = self.Dc[i, j, k]
-            if diss:
-                D = self._face_sum(self.Di, self.Dj, self.Dk, i, j, k)
-                if beta < 1.0:
-                    D = beta * D + (1.0 - beta) * self.Dc[i, j, k]
-                self.Dc[i, j, k] = D
-            V = self.vol[i, j, k]
-            r = conv - D + inv_dt * (phi * V * self.U0[i, j, k] - self.Sn[i, j, k])
-            total += (r[0] / V) ** 2
-            dt = self.dtau[i, j, k]
-            a = alpha / (1.0 + alpha * phi * dt * inv_dt)
-            Uc = self.U0[i, j, k] - (a * dt / V) * r
-            self.U[i, j, k] = Uc
-            if last:
-                self.U0[i, j, k] = Uc
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd))
-        for i, j, k in ti.ndrange(self.ni, self.nj, self.nk):
-            self._primitive_cell(i, j, k, last, cfl)
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                conv = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
+                D = self.Dc[i, j, k]
+                if diss:
+                    D = self._face_sum(self.Di, self.Dj, self.Dk, i, j, k)
+                    if beta < 1.0:
+                        D = beta * D + (1.0 - beta) * self.Dc[i, j, k]
+                    self.Dc[i, j, k] = D
+                V = self.vol[i, j, k]
+                r = conv - D + inv_dt * (phi * V * self.U0[i, j, k] - self.Sn[i, j, k])
+                total += (r[0] / V) ** 2
+                dt = self.dtau[i, j, k]
+                a = alpha / (1.0 + alpha * phi * dt * inv_dt)
+                Uc = self.U0[i, j, k] - (a * dt / V) * r
+                self.U[i, j, k] = Uc
+                if last:
+                    self.U0[i, j, k] = Uc
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                self._primitive_cell(i, j, k, last, cfl)
         return total
 
     # --- sequences of kernels ---------------------------------------------------------------
