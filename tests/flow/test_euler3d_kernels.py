@@ -33,6 +33,7 @@ def _state(k, rng, amp=0.03):
     ii, jj, kk = np.meshgrid(*(np.arange(n) for n in U.shape[:3]), indexing="ij")
     smooth = 0.05 * np.sin(0.5 * ii + 0.3 * jj) * np.cos(0.4 * kk)
     U = U * (1.0 + smooth[..., None] + amp * rng.standard_normal(U.shape))
+    U[..., 2] += U[..., 0] * (smooth + amp * rng.standard_normal(smooth.shape))  # a spanwise velocity too
     k.U.from_numpy(U)
     return U
 
