@@ -175,6 +175,7 @@ class Euler3DKernels:
         self.Sj, self.Lj, self.Vj, self.dVj = V3(fj), S(fj), S(fj), V3(fj)
         self.Sk, self.Lk, self.Vk, self.dVk = V3(fk), S(fk), S(fk), V3(fk)
         self.vol, self.dtau = S(cells), S(cells)
+        self.nu = V3(cells)  # pressure sensors along i, j, k
         self.vn, self.vnm1, self.vnm2 = S(cells), S(cells), S(cells)
         self.U, self.U0, self.W, self.R, self.Dc, self.Sn = (V5(cells) for _ in range(6))
         self.Un, self.Unm1, self.Unm2 = V5(cells), V5(cells), V5(cells)
@@ -359,22 +360,29 @@ class Euler3DKernels:
         return self.W[i, j, k][3]
 
     @ti.func
-    def _nu_j(self, i, j, k):
-        """Sensor along ``j`` (across the cut at ``j = 0`` for ``k >= k_tip``)."""
-        pm = 0.0
-        if j > 0:
-            pm = self._p(i, j - 1, k)
-        elif k >= self.k_tip:
-            pm = self._p(self.ni - 1 - i, 0, k)
-        else:
-            pm = self._p(i, 0, k)
-        return pressure_sensor(pm, self._p(i, j, k), self._p(i, ti.min(j + 1, self.nj - 1), k))
-
-    @ti.func
-    def _nu_k(self, i, j, k):
-        """Sensor along ``k`` (the mirror ghost has the same pressure: ``p_{-1} = p_0``)."""
-        return pressure_sensor(self._p(i, j, ti.max(k - 1, 0)), self._p(i, j, k),
-                               self._p(i, j, ti.min(k + 1, self.nk - 1)))
+    def _sensors(self, active):
+        """The JST pressure sensors of every cell along ``i`` (periodic), ``j`` (across the cut at
+        ``j = 0`` for ``k >= k_tip``, else :math:`p_{-1} = p_0`; :math:`p_{nj} = p_{nj - 1}`) and ``k`` (the
+        mirror ghost's pressure is :math:`p_0`; :math:`p_{nk} = p_{nk - 1}`) into ``nu`` (when ``active``)."""
+        ni, nj, nk = self.ni, self.nj, self.nk
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(ni * nj):
+            i = c // nj
+            j = c - i * nj
+            im = ti.select(i > 0, i - 1, ni - 1)
+            ip = ti.select(i < ni - 1, i + 1, 0)
+            jp = ti.min(j + 1, nj - 1)
+            for k in range(nk * active):
+                p0 = self._p(i, j, k)
+                pjm = p0
+                if j > 0:
+                    pjm = self._p(i, j - 1, k)
+                elif k >= self.k_tip:
+                    pjm = self._p(ni - 1 - i, 0, k)
+                self.nu[i, j, k] = vec3(pressure_sensor(self._p(im, j, k), p0, self._p(ip, j, k)),
+                                        pressure_sensor(pjm, p0, self._p(i, jp, k)),
+                                        pressure_sensor(self._p(i, j, ti.max(k - 1, 0)), p0,
+                                                        self._p(i, j, ti.min(k + 1, nk - 1))))
 
     @ti.func
     def _i_faces(self, diss, split: ti.template()):
@@ -396,9 +404,8 @@ class Euler3DKernels:
                 F = self._central(U0, W0, U1, W1, S, Vg)
                 D = vec5(0.0)
                 if diss:
-                    pm, p0, p1, pp = self._p(im, j, k), W0[3], W1[3], self._p(ipp, j, k)
                     D = self._diss(self.U[im, j, k], U0, U1, self.U[ipp, j, k], W0, W1, S, Vg, self.Li[i, j, k],
-                                   pressure_sensor(pm, p0, p1), pressure_sensor(p0, p1, pp))
+                                   self.nu[i, j, k][0], self.nu[ip, j, k][0])
                 self._store(self.Fi, self.Di, (i, j, k), F, D, split)
 
     @ti.func
@@ -416,7 +423,7 @@ class Euler3DKernels:
         D = vec5(0.0)
         if diss:
             D = self._diss(self.U[ia, 1, k], U0, U1, self.U[i, 1, k], W0, W1, S, Vg, self.Lj[i, 0, k],
-                           self._nu_j(ia, 0, k), self._nu_j(i, 0, k))
+                           self.nu[ia, 0, k][1], self.nu[i, 0, k][1])
         return F, D
 
     @ti.func
@@ -462,7 +469,7 @@ class Euler3DKernels:
                         if J + 1 < nj:
                             Upp = self.U[i, J + 1, k]
                         D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lj[i, J, k],
-                                       self._nu_j(i, J - 1, k), self._nu_j(i, J, k))
+                                       self.nu[i, J - 1, k][1], self.nu[i, J, k][1])
                 self._store(self.Fj, self.Dj, (i, J, k), F, D, split)
 
     @ti.func
@@ -498,34 +505,30 @@ class Euler3DKernels:
         self._store(self.Fk, self.Dk, (i, j, K), F, D, split)
 
     @ti.func
-    def _k_faces(self, diss, split: ti.template()):
-        """The ``k`` faces, column by column: those whose stencil lies inside the grid in one loop, then
+    def _k_column(self, i, j, diss, split: ti.template()):
+        """The ``k`` faces of column ``(i, j)``: those whose stencil lies inside the grid in one loop, then
         the symmetry plane and the face above it (mirror ghosts), the last interior face (extrapolated
         outer state) and the far field."""
         nk = self.nk
         U = ti.static(self.U)
         W = ti.static(self.W)
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
-        for c in range(self.ni * self.nj):
-            i = c // self.nj
-            j = c - i * self.nj
-            for K in range(2, nk - 1):
-                self._k_face(i, j, K, U[i, j, K - 2], U[i, j, K - 1], W[i, j, K - 1], U[i, j, K], W[i, j, K],
-                             U[i, j, K + 1], self._nu_k(i, j, K - 1), self._nu_k(i, j, K), diss, split)
-            U0 = U[i, j, 0]
-            W0 = W[i, j, 0]
-            G0 = mirror_y(U0)
-            WG0 = vec5(W0[0], -W0[1], W0[2], W0[3], W0[4])
-            n0 = self._nu_k(i, j, 0)
-            self._k_face(i, j, 0, mirror_y(U[i, j, 1]), G0, WG0, U0, W0, U[i, j, 1], n0, n0, diss, split)
-            self._k_face(i, j, 1, G0, U0, W0, U[i, j, 1], W[i, j, 1], U[i, j, 2], n0, self._nu_k(i, j, 1), diss,
-                         split)
-            Ua = U[i, j, nk - 2]
-            Ub = U[i, j, nk - 1]
-            self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, W[i, j, nk - 1], 2.0 * Ub - Ua,
-                         self._nu_k(i, j, nk - 2), self._nu_k(i, j, nk - 1), diss, split)
-            F = self._farfield_flux(Ub, W[i, j, nk - 1], self.Sk[i, j, nk], self.Lk[i, j, nk], self.Vk[i, j, nk])
-            self._store(self.Fk, self.Dk, (i, j, nk), F, vec5(0.0), split)
+        nu = ti.static(self.nu)
+        for K in range(2, nk - 1):
+            self._k_face(i, j, K, U[i, j, K - 2], U[i, j, K - 1], W[i, j, K - 1], U[i, j, K], W[i, j, K],
+                         U[i, j, K + 1], nu[i, j, K - 1][2], nu[i, j, K][2], diss, split)
+        U0 = U[i, j, 0]
+        W0 = W[i, j, 0]
+        G0 = mirror_y(U0)
+        WG0 = vec5(W0[0], -W0[1], W0[2], W0[3], W0[4])
+        n0 = nu[i, j, 0][2]
+        self._k_face(i, j, 0, mirror_y(U[i, j, 1]), G0, WG0, U0, W0, U[i, j, 1], n0, n0, diss, split)
+        self._k_face(i, j, 1, G0, U0, W0, U[i, j, 1], W[i, j, 1], U[i, j, 2], n0, nu[i, j, 1][2], diss, split)
+        Ua = U[i, j, nk - 2]
+        Ub = U[i, j, nk - 1]
+        self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, W[i, j, nk - 1], 2.0 * Ub - Ua,
+                     nu[i, j, nk - 2][2], nu[i, j, nk - 1][2], diss, split)
+        F = self._farfield_flux(Ub, W[i, j, nk - 1], self.Sk[i, j, nk], self.Lk[i, j, nk], self.Vk[i, j, nk])
+        self._store(self.Fk, self.Dk, (i, j, nk), F, vec5(0.0), split)
 
     @ti.func
     def _face_sum(self, Fi: ti.template(), Fj: ti.template(), Fk: ti.template(), i, j, k):
@@ -547,13 +550,14 @@ class Euler3DKernels:
             j = c - i * self.nj
             for k in range(self.nk):
                 self.W[i, j, k] = primitive(self.U[i, j, k])
+        self._sensors(True)
         self._i_faces(True, False)
         self._j_faces(True, False)
-        self._k_faces(True, False)
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
-        for c in range(self.ni * self.nj):
+        for c in range(self.ni * self.nj):  # the k faces of a column, then its cells' sums
             i = c // self.nj
             j = c - i * self.nj
+            self._k_column(i, j, True, False)
             for k in range(self.nk):
                 r = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
                 if phi != 0.0 or inv_dt != 0.0:
@@ -568,14 +572,15 @@ class Euler3DKernels:
         Expects ``W`` current for ``U``, ``U0`` and ``dtau`` of the iteration; leaves ``U``, ``W`` and, at the
         ``last`` stage, ``U0 = U`` and the new ``dtau``."""
         diss = beta > 0.0
+        self._sensors(diss)
         self._i_faces(diss, True)
         self._j_faces(diss, True)
-        self._k_faces(diss, True)
         total = 0.0
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
-        for c in range(self.ni * self.nj):
+        for c in range(self.ni * self.nj):  # the k faces of a column, then its cells' update
             i = c // self.nj
             j = c - i * self.nj
+            self._k_column(i, j, diss, True)
             for k in range(self.nk):
                 conv = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
                 D = self.Dc[i, j, k]
