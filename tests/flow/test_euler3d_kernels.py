@@ -87,6 +87,9 @@ def test_taichi_residual_matches_numpy_on_a_perturbed_moving_grid(transparent, m
     k.residual()
     R_np = NumpyResidual3D.from_kernels(k)(U)
     assert np.max(np.abs(k.R.to_numpy() - R_np)) <= 1e-12 * np.max(np.abs(R_np))
+    k.face_fluxes()  # the stage's separate face loops sum to the residual's fused passes
+    R_faces = _cell_sum(k.Fi.to_numpy(), k.Fj.to_numpy(), k.Fk.to_numpy())
+    assert np.max(np.abs(R_faces - k.R.to_numpy())) <= 1e-13 * np.max(np.abs(R_np))
 
 
 # --------------------------------------------------------------------------------------------
@@ -194,6 +197,7 @@ def test_uniform_flow_along_a_flat_wall_and_symmetry_plane_is_an_exact_solution(
     k.fill(*w)
     k.residual()
     R = k.R.to_numpy()
+    k.face_fluxes()
     Fj, Fk = k.Fj.to_numpy(), k.Fk.to_numpy()
     scale = np.abs(Fj[:, 1:-1]).max()
     assert np.abs(Fj[:, 0, :kt, [0, 4]]).max() == 0.0  # the wall: pressure only

@@ -99,9 +99,31 @@ Layout and loops
 Nodes ``X[i, j, k]`` of shape ``(ni + 1, nj + 1, nk + 1)``; cells ``(ni, nj, nk)``, ``k`` fastest in
 memory.  Faces ``Si[i, j, k]`` between cells ``i`` and ``i + 1`` (``+i`` normal), ``Sj[i, J, k]``
 below cell ``J`` (``J = 0`` wall or cut, ``J = nj`` far field), ``Sk[i, j, K]`` below cell ``K``
-(``K = 0`` symmetry, ``K = nk`` far field).  The residual is four flat parallel loops in one
-kernel, the primitive variables and then one per face direction (flux minus dissipation into
-``Fi, Fj, Fk``: every face once), and a loop over cells that sums them.
+(``K = 0`` symmetry, ``K = nk`` far field).  Every loop is a parallel loop over the columns
+``(i, j)`` (or ``(i, J)``) with an inner loop over ``k``, contiguous in memory: flat ``ti.ndrange`` loops over the
+cells (two integer divisions a cell for the indices, each face loop branching per cell) took
+16.8 ms for the benchmark's residual, the column loops 9.7 ms (one thread, one run each on the
+loaded 2-core machine).
+:meth:`Euler3DKernels.residual_fused` is three loops in one kernel:
+
+1. the primitive variables ``W``;
+2. the pressure sensors of each direction, ``nu`` (each cell's once: the faces took two each);
+3. the faces and sums, as euler2d's column passes: each task takes a contiguous run of ``i`` planes
+   and first computes the faces ``i0 - 1/2`` of its first plane into its carried buffer ``hI``;
+   then for each column ``(i, j)``, (a) at ``j = 0`` the wall or cut faces into the carried buffer
+   ``hJ``, (b) the column's ``k`` faces into ``Fk`` (the symmetry plane and far field peeled off the
+   inner loop), (c) for each cell, its ``i + 1/2`` and ``j + 1/2`` faces, the sum of its six faces
+   with the ``i - 1/2`` and ``j - 1/2`` ones taken from ``hI`` and ``hJ``, and the new faces carried
+   on.
+
+Every face is computed once (the cut's once per pair of cells).  Measured on the benchmark's grid
+with Valgrind's instruction counts (this machine's load made timings of a few per cent
+meaningless): the residual as separate face loops storing ``Fi, Fj, Fk`` and a loop summing them
+took 563 instructions a cell, the passes of loop 3 545 (and 6.1-7.0 against 6.2-8.9 ms,
+alternated processes, one thread).  :meth:`Euler3DKernels.stage` keeps the separate face loops,
+flux and dissipation stored apart (the dissipation is blended), the ``k`` faces of a column
+followed by the update of its cells, then a loop for ``W`` (and at the last stage ``dtau``): the
+stage is not yet a benchmark target, and the solver's implicit residual smoothing will reshape it.
 """
 
 
@@ -181,6 +203,9 @@ class Euler3DKernels:
         self.Un, self.Unm1, self.Unm2 = V5(cells), V5(cells), V5(cells)
         self.Fi, self.Fj, self.Fk = V5(fi), V5(fj), V5(fk)  # face flux (minus dissipation in the residual)
         self.Di, self.Dj, self.Dk = V5(fi), V5(fj), V5(fk)  # face dissipation (stages)
+        # the residual's carried faces: each task's i - 1/2 faces of its plane and j - 1/2 faces of its column
+        self.n_tasks = 1 if self.serial else min(threads, ni)
+        self.hI, self.hJ = V5((self.n_tasks, nj, nk)), V5((self.n_tasks, nk))
         self.Winf = ti.Vector.field(5, ti.f64, shape=())
         self.par = S((2,))  # k2, k4
         self.bad = ti.field(ti.i32, shape=())
@@ -385,91 +410,97 @@ class Euler3DKernels:
                                                         self._p(i, j, ti.min(k + 1, nk - 1))))
 
     @ti.func
-    def _i_faces(self, diss, split: ti.template()):
+    def _face(self, Um, U0, W0, U1, W1, Upp, S, Vg, L, nu0, nu1, diss):
+        """Central flux ``F`` and (``diss``) JST dissipation ``D`` through the face of normal ``S`` between
+        the states ``U0, U1`` (``Um, Upp`` the stencil's outer ones, ``nu0, nu1`` the cells' sensors)."""
+        F = self._central(U0, W0, U1, W1, S, Vg)
+        D = vec5(0.0)
+        if diss:
+            D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, L, nu0, nu1)
+        return F, D
+
+    @ti.func
+    def _i_face(self, i, j, k, diss):
+        """Face ``i + 1/2`` of cell ``(i, j, k)`` (periodic stencil)."""
         ni = self.ni
-        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
-        for c in range(self.ni * self.nj):
-            i = c // self.nj
-            j = c - i * self.nj
-            for k in range(self.nk):
-                im = ti.select(i > 0, i - 1, ni - 1)
-                ip = ti.select(i < ni - 1, i + 1, 0)
-                ipp = ti.select(ip < ni - 1, ip + 1, 0)
-                U0 = self.U[i, j, k]
-                W0 = self.W[i, j, k]
-                U1 = self.U[ip, j, k]
-                W1 = self.W[ip, j, k]
-                S = self.Si[i, j, k]
-                Vg = self.Vi[i, j, k]
-                F = self._central(U0, W0, U1, W1, S, Vg)
-                D = vec5(0.0)
-                if diss:
-                    D = self._diss(self.U[im, j, k], U0, U1, self.U[ipp, j, k], W0, W1, S, Vg, self.Li[i, j, k],
-                                   self.nu[i, j, k][0], self.nu[ip, j, k][0])
-                self._store(self.Fi, self.Di, (i, j, k), F, D, split)
+        im = ti.select(i > 0, i - 1, ni - 1)
+        ip = ti.select(i < ni - 1, i + 1, 0)
+        ipp = ti.select(ip < ni - 1, ip + 1, 0)
+        return self._face(self.U[im, j, k], self.U[i, j, k], self.W[i, j, k], self.U[ip, j, k], self.W[ip, j, k],
+                          self.U[ipp, j, k], self.Si[i, j, k], self.Vi[i, j, k], self.Li[i, j, k],
+                          self.nu[i, j, k][0], self.nu[ip, j, k][0], diss)
 
     @ti.func
     def _cut_face(self, i, k, diss):
         """Flux and dissipation through the cut below cell ``(i, 0, k)``, ``i < ni / 2``, from its partner
         ``(ni - 1 - i, 0, k)``."""
         ia = self.ni - 1 - i
-        U0 = self.U[ia, 0, k]
-        W0 = self.W[ia, 0, k]
-        U1 = self.U[i, 0, k]
-        W1 = self.W[i, 0, k]
-        S = self.Sj[i, 0, k]
-        Vg = self.Vj[i, 0, k]
-        F = self._central(U0, W0, U1, W1, S, Vg)
+        return self._face(self.U[ia, 1, k], self.U[ia, 0, k], self.W[ia, 0, k], self.U[i, 0, k], self.W[i, 0, k],
+                          self.U[i, 1, k], self.Sj[i, 0, k], self.Vj[i, 0, k], self.Lj[i, 0, k],
+                          self.nu[ia, 0, k][1], self.nu[i, 0, k][1], diss)
+
+    @ti.func
+    def _j_face(self, i, J, k, diss):
+        """Face ``J`` below cell ``(i, J, k)``: the wall or the cut (``J = 0``; the cut computed once per
+        pair of cells, for ``i < ni / 2``, and its negative taken for the partner), the far field
+        (``J = nj``), or an interior face, whose stencil past the wall extrapolates, past the cut takes
+        the partner column and past the far field extrapolates."""
+        ni, nj = self.ni, self.nj
+        F = vec5(0.0)
         D = vec5(0.0)
-        if diss:
-            D = self._diss(self.U[ia, 1, k], U0, U1, self.U[i, 1, k], W0, W1, S, Vg, self.Lj[i, 0, k],
-                           self.nu[ia, 0, k][1], self.nu[i, 0, k][1])
+        if J == 0:
+            if k >= self.k_tip:
+                if i < ni // 2:
+                    F, D = self._cut_face(i, k, diss)
+                else:
+                    F, D = self._cut_face(ni - 1 - i, k, diss)
+                    F = -F
+                    D = -D
+            else:
+                F = self._wall_flux(i, k)
+        elif J == nj:
+            F = self._farfield_flux(self.U[i, nj - 1, k], self.W[i, nj - 1, k], self.Sj[i, J, k], self.Lj[i, J, k],
+                                    self.Vj[i, J, k])
+        else:
+            U0 = self.U[i, J - 1, k]
+            U1 = self.U[i, J, k]
+            Um = vec5(0.0)
+            Upp = vec5(0.0)
+            if diss:
+                if J >= 2:
+                    Um = self.U[i, J - 2, k]
+                elif k >= self.k_tip:
+                    Um = self.U[ni - 1 - i, 0, k]
+                else:
+                    Um = 2.0 * U0 - U1
+                if J + 1 < nj:
+                    Upp = self.U[i, J + 1, k]
+                else:
+                    Upp = 2.0 * U1 - U0
+            F, D = self._face(Um, U0, self.W[i, J - 1, k], U1, self.W[i, J, k], Upp, self.Sj[i, J, k],
+                              self.Vj[i, J, k], self.Lj[i, J, k], self.nu[i, J - 1, k][1], self.nu[i, J, k][1], diss)
         return F, D
 
     @ti.func
+    def _i_faces(self, diss, split: ti.template()):
+        """All ``i`` faces into ``Fi`` (and ``Di``), column by column."""
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                F, D = self._i_face(i, j, k, diss)
+                self._store(self.Fi, self.Di, (i, j, k), F, D, split)
+
+    @ti.func
     def _j_faces(self, diss, split: ti.template()):
-        ni, nj = self.ni, self.nj
+        """All ``j`` faces into ``Fj`` (and ``Dj``), column by column ``(i, J)``."""
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
         for c in range(self.ni * (self.nj + 1)):
             i = c // (self.nj + 1)
             J = c - i * (self.nj + 1)
             for k in range(self.nk):
-                F = vec5(0.0)
-                D = vec5(0.0)
-                if J == 0:
-                    if k >= self.k_tip:  # the cut: computed once per pair of cells
-                        if i < ni // 2:
-                            F, D = self._cut_face(i, k, diss)
-                        else:
-                            F, D = self._cut_face(ni - 1 - i, k, diss)
-                            F = -F
-                            D = -D
-                    else:
-                        F = self._wall_flux(i, k)
-                elif J == nj:
-                    F = self._farfield_flux(self.U[i, nj - 1, k], self.W[i, nj - 1, k], self.Sj[i, J, k],
-                                            self.Lj[i, J, k], self.Vj[i, J, k])
-                else:
-                    U0 = self.U[i, J - 1, k]
-                    W0 = self.W[i, J - 1, k]
-                    U1 = self.U[i, J, k]
-                    W1 = self.W[i, J, k]
-                    S = self.Sj[i, J, k]
-                    Vg = self.Vj[i, J, k]
-                    F = self._central(U0, W0, U1, W1, S, Vg)
-                    if diss:
-                        Um = vec5(0.0)
-                        if J >= 2:
-                            Um = self.U[i, J - 2, k]
-                        elif k >= self.k_tip:
-                            Um = self.U[ni - 1 - i, 0, k]
-                        else:
-                            Um = 2.0 * U0 - U1
-                        Upp = 2.0 * U1 - U0
-                        if J + 1 < nj:
-                            Upp = self.U[i, J + 1, k]
-                        D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lj[i, J, k],
-                                       self.nu[i, J - 1, k][1], self.nu[i, J, k][1])
+                F, D = self._j_face(i, J, k, diss)
                 self._store(self.Fj, self.Dj, (i, J, k), F, D, split)
 
     @ti.func
@@ -496,12 +527,8 @@ class Euler3DKernels:
     @ti.func
     def _k_face(self, i, j, K, Um, U0, W0, U1, W1, Upp, nu0, nu1, diss, split: ti.template()):
         """Face ``K`` of column ``(i, j)`` between the states ``U0, U1`` (``Um, Upp`` the stencil's outer ones)."""
-        S = self.Sk[i, j, K]
-        Vg = self.Vk[i, j, K]
-        F = self._central(U0, W0, U1, W1, S, Vg)
-        D = vec5(0.0)
-        if diss:
-            D = self._diss(Um, U0, U1, Upp, W0, W1, S, Vg, self.Lk[i, j, K], nu0, nu1)
+        F, D = self._face(Um, U0, W0, U1, W1, Upp, self.Sk[i, j, K], self.Vk[i, j, K], self.Lk[i, j, K], nu0, nu1,
+                          diss)
         self._store(self.Fk, self.Dk, (i, j, K), F, D, split)
 
     @ti.func
@@ -542,8 +569,50 @@ class Euler3DKernels:
 
     @ti.kernel
     def residual_fused(self, phi: ti.f64, inv_dt: ti.f64):
-        """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the three face
-        loops, the sum over each cell's faces (module notes)."""
+        """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the sensors, the
+        passes over runs of ``i`` planes that compute each face once and sum each cell's (module notes)."""
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
+        for c in range(self.ni * self.nj):
+            i = c // self.nj
+            j = c - i * self.nj
+            for k in range(self.nk):
+                self.W[i, j, k] = primitive(self.U[i, j, k])
+        self._sensors(True)
+        ni, nj, nk = self.ni, self.nj, self.nk
+        ti.loop_config(serialize=ti.static(self.serial), block_dim=1)
+        for t in range(self.n_tasks):  # a contiguous run of i planes per task
+            i0 = self._first_plane(t)
+            for j, k in ti.ndrange(nj, nk):  # the faces i0 - 1/2 (periodic)
+                F, D = self._i_face(ti.select(i0 > 0, i0 - 1, ni - 1), j, k, True)
+                self.hI[t, j, k] = F - D
+            for i in range(i0, self._first_plane(t + 1)):
+                for j in range(nj):
+                    if j == 0:
+                        for k in range(nk):
+                            F, D = self._j_face(i, 0, k, True)
+                            self.hJ[t, k] = F - D
+                    self._k_column(i, j, True, False)
+                    for k in range(nk):
+                        F, D = self._i_face(i, j, k, True)
+                        fi = F - D
+                        F, D = self._j_face(i, j + 1, k, True)
+                        fj = F - D
+                        r = fi - self.hI[t, j, k] + fj - self.hJ[t, k] + self.Fk[i, j, k + 1] - self.Fk[i, j, k]
+                        if phi != 0.0 or inv_dt != 0.0:
+                            r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
+                        self.R[i, j, k] = r
+                        self.hI[t, j, k] = fi
+                        self.hJ[t, k] = fj
+
+    @ti.func
+    def _first_plane(self, t):
+        """First ``i`` plane of task ``t``'s contiguous run (it ends at ``_first_plane(t + 1)``)."""
+        return t * self.ni // self.n_tasks
+
+    @ti.kernel
+    def face_fluxes(self):
+        """Flux minus dissipation of every face of the state ``U`` into ``Fi, Fj, Fk`` (by the stage's
+        separate face loops; the residual sums the same faces without storing them)."""
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
         for c in range(self.ni * self.nj):
             i = c // self.nj
@@ -554,15 +623,9 @@ class Euler3DKernels:
         self._i_faces(True, False)
         self._j_faces(True, False)
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
-        for c in range(self.ni * self.nj):  # the k faces of a column, then its cells' sums
+        for c in range(self.ni * self.nj):
             i = c // self.nj
-            j = c - i * self.nj
-            self._k_column(i, j, True, False)
-            for k in range(self.nk):
-                r = self._face_sum(self.Fi, self.Fj, self.Fk, i, j, k)
-                if phi != 0.0 or inv_dt != 0.0:
-                    r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
-                self.R[i, j, k] = r
+            self._k_column(i, c - i * self.nj, True, False)
 
     # --- pseudo-time stage ------------------------------------------------------------------
     @ti.kernel
