@@ -19,9 +19,11 @@ AIAA 81-1259, eqns 9-13; Blazek 2005, sec. 4.3.1) with a third direction: for ce
     \\varepsilon^{(4)} = \\max(0, \\kappa^{(4)} - \\varepsilon^{(2)}), \\quad
     \\lambda = |\\bar{\\mathbf{u}} \\cdot \\mathbf{S} - V_g| + \\bar a |\\mathbf{S}|,
 
-with the pressure sensor :math:`\\nu` of each direction taken along that direction (the fourth
-difference is written :math:`(U_{i+2} - U_{i-1}) - 3 \\delta U` so that the flux of a face computed
-from its other side is exactly its negative, which the cut relies on).
+with the pressure sensor :math:`\\nu` of each direction taken along that direction.  The kernels
+compute the dissipation as :math:`\\lambda (\\varepsilon^{(2)} + 3 \\varepsilon^{(4)}) \\delta U - \\lambda
+\\varepsilon^{(4)} (U_{i+2} - U_{i-1})`, with :math:`\\bar{\\mathbf{u}} \\cdot \\mathbf{S}` the mean of
+the two cells' normal velocities of the fluxes: every term then changes sign exactly when the face
+is computed from its other side, which the cut relies on.
 
 Boundaries (explicit boundary faces; stencils past a boundary as noted)
 -----------------------------------------------------------------------
@@ -245,7 +247,8 @@ class Euler3DKernels:
 
     @ti.kernel
     def face_speeds(self, b0: ti.f64, b1: ti.f64, b2: ti.f64, inv_dt: ti.f64):
-        """Swept-volume rates :math:`V_g = (b_0 \\delta V^{(0)} + b_1 \\delta V^{(1)} + b_2 \\delta V^{(2)}) / \\Delta t`
+        """Swept-volume rates
+        :math:`V_g = (b_0 \\delta V^{(0)} + b_1 \\delta V^{(1)} + b_2 \\delta V^{(2)}) / \\Delta t`
         of every face (``BDF_SWEPT_WEIGHTS``; module notes)."""
         b = vec3(b0, b1, b2) * inv_dt
         for I in ti.grouped(self.Vi):
@@ -371,10 +374,12 @@ class Euler3DKernels:
         """JST dissipation through the face between ``U0`` and ``U1`` (``Um, Upp`` the outer states)."""
         e2 = self.par[0] * ti.max(nu0, nu1)
         e4 = ti.max(0.0, self.par[1] - e2)
-        lam = (ti.abs(0.5 * ((W0[0] + W1[0]) * S[0] + (W0[1] + W1[1]) * S[1] + (W0[2] + W1[2]) * S[2]) - Vg)
-               + 0.5 * (W0[4] + W1[4]) * L)
-        dU = U1 - U0
-        return lam * (e2 * dU - e4 * ((Upp - Um) - 3.0 * dU))
+        # the normal velocities as ale_flux writes them, so that the compiler computes them once a face
+        qs0 = W0[0] * S[0] + W0[1] * S[1] + W0[2] * S[2]
+        qs1 = W1[0] * S[0] + W1[1] * S[1] + W1[2] * S[2]
+        lam = ti.abs(0.5 * (qs0 + qs1) - Vg) + 0.5 * (W0[4] + W1[4]) * L
+        # e2 dU - e4 ((Upp - Um) - 3 dU), gathered
+        return (lam * (e2 + 3.0 * e4)) * (U1 - U0) - (lam * e4) * (Upp - Um)
 
     @ti.func
     def _store(self, Fb: ti.template(), Db: ti.template(), I, F, D, split: ti.template()):

@@ -9,7 +9,8 @@ in three dimensions (Blazek, *Computational Fluid Dynamics: Principles and Appli
 
 .. math::
     \\frac{d}{dt} \\int_{\\Omega} U \\, d\\Omega
-    + \\oint_{\\partial\\Omega} \\left[ F(U) \\cdot \\mathbf{n} - U \\, (\\mathbf{v}_g \\cdot \\mathbf{n}) \\right] dS = 0,
+    + \\oint_{\\partial\\Omega} \\left[ F(U) \\cdot \\mathbf{n}
+    - U \\, (\\mathbf{v}_g \\cdot \\mathbf{n}) \\right] dS = 0,
     \\qquad U = (\\rho, \\rho u, \\rho v, \\rho w, \\rho E)^T,
 
 and through a face of scaled normal :math:`\\mathbf{S}` and swept-volume rate :math:`V_g` (the

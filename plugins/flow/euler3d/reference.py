@@ -205,7 +205,8 @@ class NumpyResidual3D:
 
     @classmethod
     def from_kernels(cls, kern, k2=0.5, k4=1.0 / 32.0):
-        """On the current grid and face speeds of an :class:`~benchsuite_plugins.flow.euler3d.kernels.Euler3DKernels`."""
+        """On the current grid and face speeds of an
+        :class:`~benchsuite_plugins.flow.euler3d.kernels.Euler3DKernels`."""
         return cls(kern.X.to_numpy(), kern.k_tip, kern.Winf.to_numpy(), kern.Vi.to_numpy(), kern.Vj.to_numpy(),
                    kern.Vk.to_numpy(), k2, k4, bool(kern.transparent_wall))
 
