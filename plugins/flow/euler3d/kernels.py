@@ -328,18 +328,24 @@ class Euler3DKernels:
     def primitives(self, compute_dt: ti.i32, cfl: ti.f64):
         """``W = (u, v, w, p, a)`` per cell; with ``compute_dt`` also ``U0 = U`` and the local
         pseudo-time step (module notes)."""
-        self._primitive_loop(compute_dt, cfl)
+        self._primitive_loop(compute_dt, cfl, True)
 
     @ti.func
-    def _primitive_loop(self, compute_dt, cfl):
+    def _primitive_loop(self, compute_dt, cfl, checked: ti.template()):
+        """``W`` of every cell; ``checked``: also the check for negative density or pressure and, with
+        ``compute_dt``, ``U0 = U`` and ``dtau`` (without, the loop is ``W = primitive(U)`` alone, which
+        the compiler vectorises across cells)."""
         ti.loop_config(serialize=ti.static(self.serial), block_dim=ti.static(self.bd_cols))
         for c in range(self.ni * self.nj):
             i = c // self.nj
             j = c - i * self.nj
             for k in range(self.nk):
-                self._primitive_cell(i, j, k, compute_dt, cfl)
-                if compute_dt:
-                    self.U0[i, j, k] = self.U[i, j, k]
+                if ti.static(checked):
+                    self._primitive_cell(i, j, k, compute_dt, cfl)
+                    if compute_dt:
+                        self.U0[i, j, k] = self.U[i, j, k]
+                else:
+                    self.W[i, j, k] = primitive(self.U[i, j, k])
 
     @ti.func
     def _primitive_cell(self, i, j, k, compute_dt, cfl):
@@ -580,7 +586,7 @@ class Euler3DKernels:
     def residual_fused(self, phi: ti.f64, inv_dt: ti.f64):
         """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the sensors, the
         passes over runs of ``i`` planes that compute each face once and sum each cell's (module notes)."""
-        self._primitive_loop(0, 0.0)
+        self._primitive_loop(0, 0.0, False)
         self._sensors(True)
         ni, nj, nk = self.ni, self.nj, self.nk
         ti.loop_config(serialize=ti.static(self.serial), block_dim=1)
@@ -617,7 +623,7 @@ class Euler3DKernels:
     def face_fluxes(self):
         """Flux minus dissipation of every face of the state ``U`` into ``Fi, Fj, Fk`` (by the stage's
         separate face loops; the residual sums the same faces without storing them)."""
-        self._primitive_loop(0, 0.0)
+        self._primitive_loop(0, 0.0, False)
         self._sensors(True)
         self._i_faces(True, False)
         self._j_faces(True, False)
@@ -660,7 +666,7 @@ class Euler3DKernels:
                 self.U[i, j, k] = Uc
                 if last:
                     self.U0[i, j, k] = Uc
-        self._primitive_loop(last, cfl)
+        self._primitive_loop(last, cfl, True)
         return total
 
     # --- sequences of kernels ---------------------------------------------------------------
