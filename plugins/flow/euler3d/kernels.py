@@ -118,14 +118,27 @@ loaded 2-core machine).
    with the ``i - 1/2`` and ``j - 1/2`` ones taken from ``hI`` and ``hJ``, and the new faces carried
    on.
 
-Every face is computed once (the cut's once per pair of cells).  Measured on the benchmark's grid
-with Valgrind's instruction counts (this machine's load made timings of a few per cent
-meaningless): the residual as separate face loops storing ``Fi, Fj, Fk`` and a loop summing them
-took 563 instructions a cell, the passes of loop 3 545 (and 6.1-7.0 against 6.2-8.9 ms,
-alternated processes, one thread).  :meth:`Euler3DKernels.stage` keeps the separate face loops,
-flux and dissipation stored apart (the dissipation is blended), the ``k`` faces of a column
-followed by the update of its cells, then a loop for ``W`` (and at the last stage ``dtau``): the
-stage is not yet a benchmark target, and the solver's implicit residual smoothing will reshape it.
+Every face is computed once (the cut's once per pair of cells).  :meth:`Euler3DKernels.stage` keeps
+the separate face loops, flux and dissipation stored apart (the dissipation is blended), the ``k``
+faces of a column followed by the update of its cells, then a loop for ``W`` (and at the last stage
+``dtau``): the stage is not yet a benchmark target, and the solver's implicit residual smoothing
+will reshape it.
+
+Performance
+-----------
+On the benchmark's grid (96 x 32 x 32 cells; ``tests/benchmarks/test_euler3d_bench.py``), Taichi on
+one thread: median 5.5-6.1 ms a residual, **16-18 M cells/s**, against 175-230 ms for the numpy
+reference, **33-38x** (three runs at 2744861 and a534c58, load average 0.8-2.4 on this 2-vCPU Xeon
+guest; under the load of other jobs, 5-10, the same benchmark gave 10.8 M cells/s and 31x).
+Valgrind's instruction counts (the load made timings of a few per cent meaningless) decided the
+layout: the residual as separate face loops storing ``Fi, Fj, Fk`` and a loop summing them took
+563 instructions a cell, the column passes of loop 3 545; branch-free selection of the ``j``
+stencil's outer states 571 against 563 with branches (kept: the branches are per column); a
+structure-of-arrays layout of every vector field about 840 (Taichi addresses each component apart
+and LLVM did not vectorise across cells), so the state stays an array of 5-vectors.  Counted from the
+code, the residual is about 330 flops a cell (three faces of about 90, three sensors, the primitive
+variables and the sums; euler2d's is 215), so 1.65 instructions a flop; the LLVM IR has not been
+read to see how the 5-vectors are packed.
 """
 
 
