@@ -304,3 +304,24 @@ def test_bad_grids_are_refused():
         Euler3DKernels(X, NK + 1)
     with pytest.raises(ValueError, match="shape"):
         Euler3DKernels(X[..., :2], kt)
+
+
+def test_parallel_kernels_equal_serial_kernels():
+    """The residual's runs of i planes on the thread pool (one task per thread, each with its carried
+    faces) and the parallel stage loops give the serial (calling-thread) kernels' results."""
+    X0, kt = _grid(seed=13)
+    out = []
+    for serial in (True, False):
+        k = Euler3DKernels(X0, kt, serial=serial)
+        _move(k, X0, [0.3], 0.2, 1)
+        k.set_freestream(0.8, 0.02)
+        U = _state(k, np.random.default_rng(14), amp=0.005)
+        k.Sn.from_numpy(k.vol.to_numpy()[..., None] * U)
+        k.residual()
+        R = k.R.to_numpy()
+        k.begin_pseudo(2.0)
+        norms = [k.pseudo_iteration(2.0, 1.0, 5.0) for _ in range(2)]
+        out.append((R, np.array(norms), k.U.to_numpy()))
+    assert np.max(np.abs(out[0][0] - out[1][0])) <= 1e-14 * np.max(np.abs(out[0][0]))
+    np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-12)
+    assert np.max(np.abs(out[0][2] - out[1][2])) < 1e-13
