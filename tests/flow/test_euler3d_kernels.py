@@ -233,9 +233,12 @@ def test_symmetry_plane_is_the_mirror_image_of_the_full_span():
     X1 = enforce_topology(X0 + 0.4 * deformation(X0), kt)
     half = Euler3DKernels(X0, kt)
     F0, nk = _mirror_grid(X0)
+    F0[:, :, 0, 1] = F0[:, :, 0, 1].min()  # the full span's far end is a symmetry plane too: flat
     full = Euler3DKernels(F0, nk + kt)
     half.move_grid(X1)
-    full.move_grid(_mirror_grid(X1)[0])
+    F1 = _mirror_grid(X1)[0]
+    F1[:, :, 0, 1] = F0[0, 0, 0, 1]  # the full span's far end (a symmetry plane too) kept flat
+    full.move_grid(F1)
     for k in (half, full):
         k.face_speeds(*BDF_SWEPT_WEIGHTS[1], 1.0 / 0.2)
         k.set_freestream(0.85, math.radians(2.0))
@@ -304,6 +307,17 @@ def test_bad_grids_are_refused():
         Euler3DKernels(X, NK + 1)
     with pytest.raises(ValueError, match="shape"):
         Euler3DKernels(X[..., :2], kt)
+    bad = X.copy()
+    bad[3, 0, -1, 0] += 1e-9  # an upper node of the cut off its lower partner
+    with pytest.raises(ValueError, match="cut"):
+        Euler3DKernels(bad, kt)
+    bad = X.copy()
+    bad[5, 4, 0, 1] = 1e-9
+    with pytest.raises(ValueError, match="symmetry plane"):
+        Euler3DKernels(bad, kt)
+    k = Euler3DKernels(X, kt)
+    with pytest.raises(ValueError, match="symmetry plane"):
+        k.move_grid(bad)
 
 
 def test_parallel_kernels_equal_serial_kernels():

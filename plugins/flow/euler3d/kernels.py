@@ -196,6 +196,7 @@ class Euler3DKernels:
             raise ValueError("euler3d: i must be periodic (X[ni] == X[0]) with ni even (the cut pairs i, ni-1-i)")
         if not 0 <= int(k_tip) <= nk:
             raise ValueError(f"euler3d: k_tip {k_tip} outside 0..{nk}")
+        self._check_topology(X, int(k_tip))
         self.ni, self.nj, self.nk, self.k_tip = ni, nj, nk, int(k_tip)
         self.n_cells = ni * nj * nk
         threads = taichi_threads() or 1
@@ -228,6 +229,18 @@ class Euler3DKernels:
         self.set_dissipation(0.5, 1.0 / 32.0)
 
     # --- parameters and grid ----------------------------------------------------------------
+    @staticmethod
+    def _check_topology(X: np.ndarray, k_tip: int) -> None:
+        """What the boundary treatment relies on: the cut's nodes coincide (``X[ni - i, 0, k] == X[i, 0, k]``
+        for the node layers ``k >= k_tip`` of cut cells) and the symmetry plane's nodes lie in one plane
+        ``y = const`` (``y = 0`` in the agreed layout; the mirror ghosts reverse ``rho v``)."""
+        ni, nk = X.shape[0] - 1, X.shape[2] - 1
+        if k_tip < nk and not np.array_equal(X[::-1, 0, k_tip:], X[:, 0, k_tip:]):
+            raise ValueError(f"euler3d: the cut's nodes X[ni - i, 0, k] and X[i, 0, k] differ for some k >= k_tip "
+                             f"= {k_tip} (ni = {ni})")
+        if np.any(X[:, :, 0, 1] != X[0, 0, 0, 1]):
+            raise ValueError("euler3d: the symmetry plane's nodes (k = 0) must lie in the plane y = 0")
+
     def set_dissipation(self, k2: float, k4: float) -> None:
         """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`."""
         self.par[0] = float(k2)
@@ -241,7 +254,9 @@ class Euler3DKernels:
 
     def set_grid(self, X: np.ndarray) -> None:
         """Place the grid at ``X`` at rest: geometry, no swept volumes, past volumes the current one."""
-        self.X.from_numpy(np.ascontiguousarray(X, dtype=np.float64))
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        self._check_topology(X, self.k_tip)
+        self.X.from_numpy(X)
         self._geometry()
         for f in (self.dVi, self.dVj, self.dVk):
             f.fill(0.0)
@@ -253,7 +268,9 @@ class Euler3DKernels:
     def move_grid(self, X: np.ndarray) -> None:
         """Move the nodes to ``X``: the volumes the faces sweep go into the history ``dV`` (the older
         ones shift), then the geometry of the new position (module notes)."""
-        self.Xnew.from_numpy(np.ascontiguousarray(X, dtype=np.float64))
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        self._check_topology(X, self.k_tip)
+        self.Xnew.from_numpy(X)
         self._sweep()
         self.X.copy_from(self.Xnew)
         self._geometry()
