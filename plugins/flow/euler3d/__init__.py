@@ -1,4 +1,6 @@
-"""``euler3d``: the 3D Euler flow solver's geometry, grid and modes (the solver itself comes later).
+"""``euler3d``: a time-accurate, deforming-mesh, cell-centred finite-volume Euler solver in Taichi (issue 16).
+
+Laid out as :mod:`~benchsuite_plugins.flow.euler2d`, what both share in :mod:`~benchsuite_plugins.flow.fv`:
 
 ``geometry``
     The NACA 65A004 section from its AGARD R-765 table and the AGARD 445.6 planform.
@@ -10,4 +12,17 @@
     The case's mode shapes read, interpolated onto the grid's wall and blended into the volume.
 ``scaling``
     A modal wing case's scales: the density basis, the forces' factor, dimensional flutter points.
+``physics``
+    Point-wise physics as ``@ti.func`` (primitive variables, ALE fluxes, characteristic far field).
+``hexahedra``
+    Face area vectors, hexahedron volumes and swept volumes from node coordinates.
+``kernels``
+    The ``@ti.data_oriented`` discretisation: the JST residual on the O-H grid, the geometric
+    conservation law through swept volumes, the pseudo-time stage.
+``reference``
+    The same residual and geometry in vectorised numpy, the cross-check and the benchmarks' baseline.
+
+No flow solver is registered yet (the dual-time driver, multigrid, forces and the FlowSolver adapter
+come next).  Taichi is initialised by :func:`~benchsuite_plugins.flow.fv.taichi_setup.ensure_taichi`;
+importing this package never calls ``ti.init``.
 """
