@@ -12,13 +12,7 @@ sampled, possibly multi-channel data (Hua & Sarkar 1990; Sarkar & Pereira 1995);
 :func:`growth_rate` applies it to the last few periods of a response and picks the growing mode the
 flutter search needs; :func:`log_decrement` is the classical peak-envelope fit, kept as a cross-check.
 
-References
-----------
-.. [1] Y. Hua and T. K. Sarkar, "Matrix pencil method for estimating parameters of exponentially
-   damped/undamped sinusoids in noise", IEEE Trans. Acoust., Speech, Signal Process. 38(5),
-   814-824, 1990.
-.. [2] T. K. Sarkar and O. Pereira, "Using the matrix pencil method to estimate the parameters of a
-   sum of complex exponentials", IEEE Antennas and Propagation Magazine 37(1), 48-55, 1995.
+The matrix pencil's references are in :mod:`benchsuite.pencil` (Hua & Sarkar 1990; Sarkar & Pereira 1995).
 """
 
 from __future__ import annotations
