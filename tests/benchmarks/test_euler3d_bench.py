@@ -54,7 +54,7 @@ def _state():
 
 def test_residual3d_taichi(benchmark):
     ti, k, _ = _state()
-    from benchsuite_plugins.flow.euler2d import taichi_threads
+    from benchsuite_plugins.flow.fv.taichi_setup import taichi_threads
 
     def residual():
         k.residual()
@@ -84,7 +84,7 @@ sys.path.insert(0, {tests!r})
 spec = importlib.util.spec_from_file_location("euler3d_bench", {path!r})
 mod = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(mod)
-from benchsuite_plugins.flow.euler2d import taichi_threads
+from benchsuite_plugins.flow.fv.taichi_setup import taichi_threads
 from benchsuite_plugins.flow.euler3d.reference import NumpyResidual3D
 ti, k, U = mod._state()
 ref = NumpyResidual3D.from_kernels(k)

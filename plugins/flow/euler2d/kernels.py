@@ -178,6 +178,7 @@ import numpy as np
 import taichi as ti
 
 from benchsuite_plugins.flow.euler2d import ensure_taichi, taichi_threads
+from benchsuite_plugins.flow.fv.jst import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size  # noqa: F401
 from benchsuite_plugins.flow.euler2d.physics import (
     GAMMA,
     ale_flux,
@@ -190,10 +191,7 @@ from benchsuite_plugins.flow.euler2d.physics import (
 
 __all__ = ["EulerKernels", "RK5_ALPHA", "RK5_BETA", "block_lines", "line_smoothing_factors"]
 
-RK5_ALPHA = (0.25, 1.0 / 6.0, 0.375, 0.5, 1.0)
-RK5_BETA = (1.0, 0.0, 0.56, 0.0, 0.44)
-SERIAL_CELLS = 25000  # grids with fewer cells run serially (see EulerKernels)
-TASKS_PER_THREAD = 8  # flat loops: tasks per thread, for balance on a machine shared with other jobs
+# RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD and task_size: plugins/flow/fv/jst.py (both solvers')
 
 
 def block_lines(nj: int, min_blocks: int = 8) -> int:
@@ -203,13 +201,6 @@ def block_lines(nj: int, min_blocks: int = 8) -> int:
         if nj % jb == 0 and nj // jb >= min_blocks:
             return jb
     return 1
-
-
-def task_size(n: int, tasks: int) -> int:
-    """``block_dim`` (a power of two, Taichi's rule) giving a loop of ``n`` iterations at least
-    ``tasks`` parallel tasks."""
-    per = max(1, int(n) // max(1, int(tasks)))
-    return 1 << (per.bit_length() - 1)
 
 
 def line_smoothing_factors(n: int, eps: float) -> tuple[np.ndarray, np.ndarray]:

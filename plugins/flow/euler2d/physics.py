@@ -45,7 +45,7 @@ enters (:math:`u_{n,b} - v_n < 0`) and from the interior where it leaves.
 
 import taichi as ti
 
-GAMMA = 1.4
+from benchsuite_plugins.flow.fv.jst import GAMMA, pressure_sensor  # noqa: F401 - both solvers'
 
 vec2 = ti.types.vector(2, ti.f64)
 vec4 = ti.types.vector(4, ti.f64)
@@ -73,12 +73,6 @@ def ale_flux(U: vec4, W: vec4, S: vec2, Vg: ti.f64) -> vec4:
     qs = W[0] * S[0] + W[1] * S[1]
     rel = qs - Vg
     return vec4(U[0] * rel, U[1] * rel + W[2] * S[0], U[2] * rel + W[2] * S[1], U[3] * rel + W[2] * qs)
-
-
-@ti.func
-def pressure_sensor(pm: ti.f64, p0: ti.f64, pp: ti.f64) -> ti.f64:
-    """JST shock sensor :math:`\\nu = |p_{+} - 2 p_0 + p_{-}| / (p_{+} + 2 p_0 + p_{-})`."""
-    return ti.abs(pp - 2.0 * p0 + pm) / (pp + 2.0 * p0 + pm)
 
 
 @ti.func

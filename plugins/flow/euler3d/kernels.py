@@ -146,8 +146,8 @@ import numpy as np
 import taichi as ti
 
 # dimension-independent Taichi set-up and task sizing, shared with euler2d for now
-from benchsuite_plugins.flow.euler2d import ensure_taichi, taichi_threads
-from benchsuite_plugins.flow.euler2d.kernels import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size
+from benchsuite_plugins.flow.fv.jst import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size
+from benchsuite_plugins.flow.fv.taichi_setup import ensure_taichi, taichi_threads
 from benchsuite_plugins.flow.euler3d.hexahedra import hex_volume, quad_vector
 from benchsuite_plugins.flow.euler3d.physics import (
     GAMMA,

@@ -60,7 +60,7 @@ import numpy as np
 import taichi as ti
 
 # dimension-independent, shared with the 2-D solver (to move to a common ``flow/fv`` package)
-from benchsuite_plugins.flow.euler2d.physics import GAMMA, pressure_sensor
+from benchsuite_plugins.flow.fv.jst import GAMMA, pressure_sensor
 
 __all__ = ["GAMMA", "ale_flux", "conserved", "farfield_state", "freestream", "mirror_y", "pressure_sensor",
            "primitive", "vec3", "vec5"]

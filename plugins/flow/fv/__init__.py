@@ -3,10 +3,13 @@
 ``taichi_setup``
     Taichi's one initialisation, its thread count, the cache directory and the code digest that keys
     the caches.
+``jst``
+    The gas, the JST pressure sensor, the five-stage pseudo-time coefficients, and how a loop is split
+    into Taichi tasks.
 ``dual_time``
     The BDF coefficients of a physical step (BDF1-3 with the trapezoidal start of BDF3) and the
     steady-state cache's atomic files.
 
-``euler2d`` and ``euler3d`` import these; what repeats between the two packages is what is honestly
+``euler2d`` and ``euler3d`` import these (neither imports the other); what repeats between the two packages is what is honestly
 different (their meshes, point-wise physics in 2 or 3 components, kernels and multigrid).
 """
