@@ -52,9 +52,9 @@ def test_volumes_and_face_vectors_close_each_cell(small):
     R = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
     v0 = Q.cell_volumes(X)
     assert Q.cell_volumes(X @ R.T + [1.0, -2.0, 0.5]) == pytest.approx(v0, rel=1e-7, abs=1e-15)
-    # the layout's left-handed unit cube has volume +1
+    # the layout's right-handed unit cube has volume +1
     g = np.stack(np.meshgrid([0.0, 1.0], [0.0, 1.0], [0.0, 1.0], indexing="ij"), axis=-1)
-    cube = np.stack([-g[..., 0], g[..., 2], -g[..., 1]], axis=-1)  # i -> -x, j -> -z, k -> +y (lower surface)
+    cube = np.stack([-g[..., 0], g[..., 2], g[..., 1]], axis=-1)  # i -> -x, j -> +z, k -> +y (upper surface)
     assert Q.cell_volumes(cube)[0, 0, 0] == pytest.approx(1.0)
 
 
@@ -86,7 +86,7 @@ def test_wall_nodes_lie_on_the_wing(coarse):
     # to round-off, amplified at the leading edge where y_t ~ sqrt(x) (an x off by 1e-16 is 5e-10 in z)
     assert np.abs(np.abs(z) - zt).max() < 1e-9
     assert np.abs(np.abs(z) - zt)[np.abs(xi) > 1e-6].max() < 1e-13
-    assert np.all(z[1 : m.ni // 2] <= 0.0) and np.all(z[m.ni // 2 + 1 : m.ni] >= 0.0)  # lower surface first
+    assert np.all(z[1 : m.ni // 2] >= 0.0) and np.all(z[m.ni // 2 + 1 : m.ni] <= 0.0)  # upper surface first
     # the closed tip: the thickness falls as sqrt(1 - eta^2) to zero at k_tip
     cap = m.X[:, 0, m.k_wing : m.k_tip + 1, 2]
     tmax = np.abs(cap).max(axis=0)

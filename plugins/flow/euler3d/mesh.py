@@ -6,16 +6,16 @@ Node coordinates ``X[i, j, k, :]``, shape ``(ni + 1, nj + 1, nk + 1, 3)``, float
 ``x`` streamwise from the root's leading edge, ``y`` spanwise (the root symmetry plane is ``y = 0``),
 ``z`` up; cells ``(ni, nj, nk)``.
 
-- ``i`` runs around the section, clockwise seen from the root (``y < 0``, ``x`` right, ``z`` up), from
-  the trailing edge along the lower surface first (as euler2d's O-grid); periodic: node ``i = ni`` is
-  node ``i = 0`` (the closed trailing edge is the seam), ``i = ni / 2`` is the leading edge.
+- ``i`` runs around the section, counter-clockwise seen from the root (``y < 0``, ``x`` right, ``z``
+  up), from the trailing edge along the upper surface first; periodic: node ``i = ni`` is node
+  ``i = 0`` (the closed trailing edge is the seam), ``i = ni / 2`` is the leading edge.
 - ``j`` from the wall (``j = 0``) out to the far field (``j = nj``).
 - ``k`` spanwise from the root symmetry plane (``k = 0``, every node at ``y = 0`` exactly) past the
   tip to the spanwise far-field face (``k = nk``, a plane ``y = const``).
 
-Seen in ``(x, y, z)`` the frame ``(i, j, k)`` is left-handed (lower surface: ``i`` along ``-x``,
-``j`` along ``-z``, ``k`` along ``+y``); :func:`cell_volumes` takes that into account, so that every
-valid cell has a positive volume.
+Seen in ``(x, y, z)`` the frame ``(i, j, k)`` is right-handed (upper surface: ``i`` along ``-x``,
+``j`` along ``+z``, ``k`` along ``+y``), as the euler3d kernels' volume and face formulas take it:
+every valid cell has a positive volume in both.
 
 The tip is closed: the ``n_cap`` stations past the tip (``y`` from ``b`` to ``b + d``, ``d`` the tip's
 largest half-thickness, so that the cap is round at its thickest) scale the section's thickness by
@@ -310,7 +310,7 @@ def build(spec: GridSpec, level: str = "custom", wing: Planform | None = None) -
     rho = rho_w[:, None, :] * (1.0 - g[None]) ** 10 + rho_max * g[None]  # (ni+1, nj+1, nk+1)
     X = np.empty((ni + 1, nj + 1, nk + 1, 3))
     X[..., 0] = xm + a * np.cosh(rho) * cos_t[:, None, None]
-    X[..., 2] = -a * np.sinh(rho) * sin_t[:, None, None]
+    X[..., 2] = a * np.sinh(rho) * sin_t[:, None, None]   # i over the upper surface first: right-handed
     X[..., 1] = y_w  # every station a plane y = const; y_w[0] = 0 exactly (the symmetry plane)
     X[ni] = X[0]
     meta = dict(spec=spec, metres_per_unit=wing_m.root_chord, planform=P)

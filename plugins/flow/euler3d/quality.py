@@ -16,8 +16,9 @@ from scipy.spatial import cKDTree
 __all__ = ["ORIENTATION", "cell_volumes", "face_vectors", "mesh_quality", "plot_mesh", "quality_extremes",
            "quality_fields"]
 
-# The (i, j, k) frame of the layout is left-handed in (x, y, z): right-handed formulas flip sign.
-ORIENTATION = -1.0
+# The (i, j, k) frame of the layout is right-handed in (x, y, z) (i over the upper surface first), as
+# the euler3d kernels' formulas take it.
+ORIENTATION = 1.0
 
 
 def face_vectors(X: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -33,7 +34,7 @@ def face_vectors(X: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     -----
     A bilinear quadrilateral's area vector is half the cross product of its diagonals,
     :math:`S = \\tfrac12 (p_2 - p_0) \\times (p_3 - p_1)` (exact for a non-planar face; the six
-    of a cell sum to zero exactly), times :data:`ORIENTATION` for the layout's left-handed frame.
+    of a cell sum to zero exactly), times :data:`ORIENTATION` (+1: the layout's frame is right-handed).
     """
     s = 0.5 * ORIENTATION
     Si = s * np.cross(X[:, 1:, 1:] - X[:, :-1, :-1], X[:, :-1, 1:] - X[:, 1:, :-1])
@@ -178,7 +179,7 @@ def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
     ni, kt = mesh.ni, mesh.k_tip
     k = mesh.k_wing // 2 if station is None else int(station)
     fig, ax = plt.subplots(1, 4, figsize=(20, 5))
-    up = X[ni // 2:, 0, : kt + 1]  # upper surface, leading edge to trailing edge
+    up = X[: ni // 2 + 1, 0, : kt + 1]  # upper surface, trailing edge to leading edge
     for a in (up, up.transpose(1, 0, 2)):
         for line in a:
             ax[0].plot(line[:, 0], line[:, 1], "k-", lw=0.4)

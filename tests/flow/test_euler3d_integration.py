@@ -1,0 +1,30 @@
+"""The euler3d grid generator and the euler3d kernels together (two independent implementations of
+the same layout): the kernels accept the generated O-H grid, their volumes are the grid's own
+quality volumes, and a uniform stream is an exact solution on it (with the wall made transparent,
+the cut, the symmetry plane and the far fields are the only boundaries it meets)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from benchsuite_plugins.flow.euler3d import quality
+from benchsuite_plugins.flow.euler3d.kernels import Euler3DKernels
+from benchsuite_plugins.flow.euler3d.mesh import make_mesh
+
+
+def test_the_kernels_take_the_generated_grid_and_keep_a_uniform_stream_on_it():
+    m = make_mesh("coarse", ni=32, nj=8, n_wing=6, n_cap=2, n_out=4)
+    k = Euler3DKernels(m.X / 1.0, m.k_tip, transparent_wall=True)
+    v_kernels = k.vol.to_numpy()
+    v_mesh = quality.cell_volumes(m.X)
+    assert v_kernels.min() > 0.0
+    np.testing.assert_allclose(v_kernels, v_mesh, rtol=1e-10, atol=1e-14 * v_mesh.max())
+    w = k.set_freestream(0.9, math.radians(1.0))
+    k.set_dissipation(0.5, 1.0 / 32.0)
+    k.fill(*w)
+    k.residual()
+    R = k.R.to_numpy()
+    scale = np.abs(k.U.to_numpy()).max() * np.abs(k.Si.to_numpy()).max()
+    assert np.abs(R).max() < 1e-11 * scale
