@@ -28,3 +28,20 @@ def test_the_kernels_take_the_generated_grid_and_keep_a_uniform_stream_on_it():
     R = k.R.to_numpy()
     scale = np.abs(k.U.to_numpy()).max() * np.abs(k.Si.to_numpy()).max()
     assert np.abs(R).max() < 1e-11 * scale
+
+
+def test_a_folded_cell_is_a_clear_error_naming_it():
+    import pytest
+
+    from benchsuite_plugins.flow.euler3d.kernels import FoldedCellError
+
+    m = make_mesh("coarse", ni=32, nj=8, n_wing=6, n_cap=2, n_out=4)
+    k = Euler3DKernels(m.X, m.k_tip, transparent_wall=True)
+    X = m.X.copy()
+    X[5, 3, 4] += 10.0 * (X[5, 4, 4] - X[5, 2, 4])      # one interior node thrown across its neighbours
+    with pytest.raises(FoldedCellError, match=r"folds cell \(i, j, k\) = \("):
+        k.move_grid(X)
+    left_handed = m.X.copy()
+    left_handed[..., 2] *= -1.0
+    with pytest.raises(FoldedCellError, match="cells not positive"):
+        Euler3DKernels(left_handed, m.k_tip, transparent_wall=True)

@@ -168,6 +168,10 @@ BDF_SWEPT_WEIGHTS = {1: (1.0, 0.0, 0.0), 2: (1.5, -0.5, 0.0), 3: (11.0 / 6.0, -7
 BDF_COEFFICIENTS = {1: (1.0, 1.0, 0.0, 0.0), 2: (1.5, 2.0, -0.5, 0.0), 3: (11.0 / 6.0, 3.0, -1.5, 1.0 / 3.0)}
 
 
+class FoldedCellError(ValueError):
+    """A grid with a cell of zero or negative volume (folded by a deformation, or left-handed)."""
+
+
 @ti.data_oriented
 class Euler3DKernels:
     """Fields and kernels of the discretisation on one O-H grid (module notes).
@@ -258,6 +262,7 @@ class Euler3DKernels:
         self._check_topology(X, self.k_tip)
         self.X.from_numpy(X)
         self._geometry()
+        self._check_volumes("the grid")
         for f in (self.dVi, self.dVj, self.dVk):
             f.fill(0.0)
         for f in (self.Vi, self.Vj, self.Vk):
@@ -274,6 +279,16 @@ class Euler3DKernels:
         self._sweep()
         self.X.copy_from(self.Xnew)
         self._geometry()
+        self._check_volumes("the moved grid")
+
+    def _check_volumes(self, what: str) -> None:
+        """A folded (or left-handed) cell is an error naming the cell and its volume, never a run
+        that goes on with a negative volume; the solver adds the step and the modal amplitudes."""
+        vol = self.vol.to_numpy()
+        if not vol.min() > 0.0:
+            cell = np.unravel_index(int(np.argmin(vol)), vol.shape)
+            raise FoldedCellError(f"euler3d: {what} folds cell (i, j, k) = {tuple(int(c) for c in cell)} "
+                                  f"(volume {vol.min():.3e}; {int(np.sum(vol <= 0))} cells not positive)")
 
     @ti.kernel
     def face_speeds(self, b0: ti.f64, b1: ti.f64, b2: ti.f64, inv_dt: ti.f64):
