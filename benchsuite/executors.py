@@ -92,20 +92,27 @@ def _worker_init(parent: tuple[int, str] | None = None) -> None:
         threading.Thread(target=_exit_when_gone, args=parent, name="benchsuite-parent-watch", daemon=True).start()
 
 
+_UNKNOWN = "unknown"
+
+
 def _start_time(pid: int) -> str | None:
     """The start time of a process (``/proc/<pid>/stat`` field 22): a pid and its start time name one
-    process even after the pid is reused; ``None`` where it is gone (or no ``/proc``)."""
+    process even after the pid is reused; ``None`` where it is gone (or there is no ``/proc``), and
+    ``"unknown"`` where it could not be read this time (too many open files, say)."""
     try:
         with open(f"/proc/{pid}/stat") as fh:
             return fh.read().rsplit(")", 1)[1].split()[19]
-    except (OSError, IndexError):
+    except (FileNotFoundError, ProcessLookupError):
         return None
+    except (OSError, IndexError):
+        return _UNKNOWN
 
 
 def _exit_when_gone(pid: int, started: str | None, every_s: float = 1.0) -> None:
     while True:
         time.sleep(every_s)
-        if _start_time(pid) != started:
+        now = _start_time(pid)
+        if now != _UNKNOWN and now != started:  # a read that failed is no sign of the sweep's death
             os._exit(1)
 
 

@@ -74,7 +74,8 @@ def growing_run(runs: list[dict], v: float) -> dict:
     """Of a flutter search's runs, the one nearest ``v`` whose response grows (the nearest run where
     none does): beyond a root, the mode the root is the onset of."""
     grow = [r for r in runs if r["search_growth_rate"] > 0] or runs
-    return min(grow, key=lambda r: abs(r["vstar"] - v))
+    known = [r for r in grow if r.get("frequency") is not None and math.isfinite(r["frequency"])]
+    return min(known or grow, key=lambda r: abs(r["vstar"] - v))   # a diverged run may have no frequency
 
 
 def root_status(result: dict, omega_ref: float) -> str:
@@ -95,7 +96,7 @@ def root_status(result: dict, omega_ref: float) -> str:
         root, runs = result.get("flutter_speed_index"), result.get("runs") or []
         w = (growing_run(runs, root)["frequency"] if root is not None and runs and
              all("search_growth_rate" in r for r in runs) else result.get("flutter_frequency"))
-    return "ok" if in_band(w, omega_ref) else "unstable"
+    return "unstable" if is_parasitic(w, omega_ref) else "ok"   # an unknown frequency is no verdict
 
 
 # -- one run of a search ------------------------------------------------------------------------------
@@ -215,11 +216,12 @@ class FlutterResult:
                                    "omega_ref": self.omega_ref}}
 
     @classmethod
-    def from_dict(cls, d: dict, **names: Any) -> "FlutterResult":
+    def from_dict(cls, d: dict, omega_ref: float | None = None, **names: Any) -> "FlutterResult":
+        """A stored record back as a result; ``omega_ref`` judges a record from before the rule was kept."""
         rule = d.get("parasitic_rule") or {}
         return cls(search_status=d["status"], root=d.get("flutter_speed_index"), frequency=d.get("flutter_frequency"),
                    growing_frequency=d.get("growing_frequency"), vstar_guess=d.get("vstar_guess", math.nan),
-                   runs=list(d.get("runs") or []), omega_ref=rule.get("omega_ref"),
+                   runs=list(d.get("runs") or []), omega_ref=rule.get("omega_ref", omega_ref),
                    parasitic_stop=bool(d.get("parasitic_stop")), parasitic_xtol=rule.get("xtol", PARASITIC_XTOL),
                    **names)
 

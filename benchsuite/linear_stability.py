@@ -118,11 +118,16 @@ def one_step_map(case: Case, flow: FlowSolver, scheme_cls, n_per_period: int, vs
             sch.step()
             s_next = state.get()
             norm = np.linalg.norm(s)
-            if not math.isfinite(norm) or norm == 0.0:
+            if not (math.isfinite(norm) and norm > 0.0 and np.all(np.isfinite(s_next))):
                 break
             X.append(s / norm)
             Y.append(s_next / norm)
             s = s_next
+    if not X:
+        raise BenchsuiteError(f"scheme {scheme_cls.name!r}: no finite pair of states to fit the one-step map to")
+    if len(X) <= X[0].size and len(X) < runs * steps:
+        raise BenchsuiteError(f"scheme {scheme_cls.name!r}: the runs went non-finite before giving enough "
+                              f"states ({len(X)}) to fit a map of {X[0].size} components")
     Xm, Ym = np.array(X).T, np.array(Y).T
     U, sv, Vt = np.linalg.svd(Xm, full_matrices=False)
     r = int(np.sum(sv > 1e-10 * sv[0]))
@@ -135,12 +140,16 @@ def one_step_map(case: Case, flow: FlowSolver, scheme_cls, n_per_period: int, vs
 
 def spectral_stability_limit(case: Case, flow: FlowSolver, scheme_cls, vstar: float, ns) -> int | None:
     """The smallest N of ``ns`` from which (for every larger N of ``ns``) :math:`\\rho(T) < 1`;
-    ``None`` where the largest N is unstable, or the scheme is not linear."""
+    ``None`` where the largest N is unstable; a :class:`BenchsuiteError` where the scheme is not linear
+    at the largest N (a map that stops being linear at a smaller N ends the scan there)."""
     limit = None
     for n in sorted(ns, reverse=True):
         m = one_step_map(case, flow, scheme_cls, n, vstar)
         if not m.linear:
-            return None
+            if limit is None:
+                raise BenchsuiteError(f"scheme {scheme_cls.name!r}: its one-step map is not linear "
+                                      f"(fit residual {m.residual:.2e} at N = {n}): no spectral limit")
+            break                           # the limit found above holds for the N tested
         if m.spectral_radius >= 1.0:
             break
         limit = n

@@ -98,3 +98,18 @@ def test_benchsuite_flutter_and_a_sweep_unit_find_the_same_root(tmp_path, capsys
     assert rec.result["flutter_speed_index"] == cli["flutter_speed_index"]
     assert rec.result["flutter_frequency"] == cli["flutter_frequency"]
     assert rec.result["n_runs"] == cli["runs"]
+
+
+def test_an_unknown_growing_frequency_is_no_verdict_on_the_root():
+    """A diverged run may have no identified frequency (stored as None): it neither makes the root a
+    parasitic mode's nor hides a growing run whose frequency is known."""
+    from benchsuite.flutter import growing_run, root_status
+
+    runs = [dict(vstar=0.80, search_growth_rate=-0.01, frequency=1.0),
+            dict(vstar=0.81, search_growth_rate=0.02, frequency=None),        # diverged, nearest the root
+            dict(vstar=0.83, search_growth_rate=0.03, frequency=1.01)]
+    assert growing_run(runs, 0.805)["vstar"] == 0.83
+    base = dict(status="ok", flutter_speed_index=0.805, runs=runs)
+    assert root_status(base, 1.0) == "ok"
+    assert root_status(dict(base, growing_frequency=None, runs=runs[:2]), 1.0) == "ok"    # nothing known: no verdict
+    assert root_status(dict(base, growing_frequency=26.0), 1.0) == "unstable"

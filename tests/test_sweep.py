@@ -447,3 +447,21 @@ def test_cli_bad_input_is_exit_2_and_stores_nothing(tmp_path, capsys, bad):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
     assert not (tmp_path / "results").exists()
+
+
+def test_the_scan_tests_every_n_up_to_its_confirmation_where_the_span_is_short():
+    """Where the confirming grid point lies within DENSE_SPAN of the limit, every N between is tested:
+    also where the limit is bisected below the last grid point (no grid point above confirms it) and
+    where the first two grid points pass; a failing N in that span moves the claimed limit above it."""
+    def run(passes, n_min=4, n_max=32):
+        scan = StabilityScan(n_min, n_max, 1.5)
+        while (n := scan.next_n()) is not None:
+            scan.feed(n, passes(n))
+        return scan
+
+    last = run(lambda n: n >= 22)                      # grid 4, 6, 9, 14, 21, 32: the limit bisected under 32
+    assert set(range(22, 33)) <= set(last.verdicts) and last.claimed()[:2] == (22, 21)
+    first = run(lambda n: True)                        # 4 and 6 pass: 5 is tested too
+    assert 5 in first.verdicts and first.claimed() == (4, None, [])
+    hole = run(lambda n: n >= 7 and n != 12)           # passing is not monotone: the claim moves above 12
+    assert hole.claimed() == (13, 12, [7, 8, 9, 10, 11])

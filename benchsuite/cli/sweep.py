@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 from benchsuite import report, sweep
 from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
@@ -63,14 +64,12 @@ def cmd_sweep(args) -> int:
     reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
     check_cache_dir()
     kind = setting("executor", args.executor, "dask" if args.scheduler else "process")
-    executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)
     store = ResultsStore(results)
     command = command_line(canonical_command("sweep", args))
     err = console(stderr=True)
     planned = plan_sweep(plan, store, force=args.force)
-    workers = int(getattr(executor, "n_workers", 1) or 1)
-    if args.dry_run:
-        executor.shutdown()
+    workers = int(args.workers or (1 if kind == "serial" else os.cpu_count() or 1))
+    if args.dry_run:                         # no executor is started for a plan
         if args.json:
             print(json.dumps({"plan": {"needed": len(planned.needed), "stored": planned.stored,
                                        "estimated_seconds": planned.seconds, "workers": workers,
@@ -79,6 +78,7 @@ def cmd_sweep(args) -> int:
         else:
             print(planned.text(workers))
         return ExitCode.OK
+    executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)   # a bad scheduler: one line
     if not args.json:
         err.print(planned.text(workers), highlight=False)
     try:

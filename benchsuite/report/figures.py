@@ -114,8 +114,9 @@ def _envelope(t: np.ndarray, y: np.ndarray, samples_per_period: float) -> tuple[
 
 def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
     ax.grid(alpha=0.3)
+    limit, below, _ = ss.accuracy()           # the table's limit (the claim about every tested N)
     by_n = {n: entries for n, entries, _ in ss.trail}
-    entries = by_n.get(ss.scan.below) if ss.scan.below is not None else None
+    entries = by_n.get(below) if below is not None else None
     if not entries:
         msg = f"stable at every N tried (from N = {ss.scan.grid[0]})" if ss.status == "done" else f"no limit: {ss.status}"
         ax.set_title(s, fontsize=10)
@@ -130,9 +131,9 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
         ax.text(0.5, 0.5, "run missing or failed", ha="center", va="center", transform=ax.transAxes)
         return
     i = _pitch_index(r.result.get("dof_names", []))
-    good = next((ok_record(e[3]) for e in by_n.get(ss.scan.limit, []) if e[0] == label), None)
-    curves = [(good, "0.45", 1.0, f"N = {ss.scan.limit} (passes)", "--")] if good is not None else []
-    curves.append((r, "C3", 0.9, f"N = {ss.scan.below} (fails)", "-"))
+    good = next((ok_record(e[3]) for e in by_n.get(limit, []) if e[0] == label), None)
+    curves = [(good, "0.45", 1.0, f"N = {limit} (passes)", "--")] if good is not None else []
+    curves.append((r, "C3", 0.9, f"N = {below} (fails)", "-"))
     t0 = None
     for rec_, color, lw, lab, ls in curves:
         a = rec_.arrays()
@@ -157,7 +158,7 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
     short = ("diverged" if r.result["status"] != "ok" else "σ too high" if "above the band" in why
              else "over-damped" if "below the band" in why else why)
     stab = ss.stability()[0] if hasattr(ss, "stability") else None
-    ax.set_title(f"{s}: N = {ss.scan.below} at {label}: {short}"
+    ax.set_title(f"{s}: N = {below} at {label}: {short}"
                  + (f" (stability limit {stab})" if stab is not None else ""), fontsize=9)
     ax.set_ylabel("|α| envelope (rad)" if envelope else "α (rad)")
     ax.legend(fontsize=7, loc="best")
@@ -165,7 +166,8 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
 
 def _has_failing_run(ss) -> bool:
     by_n = {n: entries for n, entries, _ in ss.trail}
-    return ss.scan.below is not None and bool(by_n.get(ss.scan.below))
+    below = ss.accuracy()[1]
+    return below is not None and bool(by_n.get(below))
 
 
 def _no_curve(ss) -> str:

@@ -107,7 +107,7 @@ def stability_cell(row: dict) -> str:
     """The stability limit with, where the run just below it grows, the growing mode's frequency."""
     text = limit_text(row, "stability")
     w = row.get("growing_frequency_below")
-    if row.get("stability_n_below") is not None and w is not None and w == w:
+    if row.get("stability_status") == "done" and row.get("stability_n_below") is not None and w is not None and w == w:
         text += f" (N = {row['stability_n_below']}: ω = {w:.3g})"
     return text
 

@@ -16,7 +16,7 @@ import math
 import statistics
 from dataclasses import dataclass, field
 
-from benchsuite.store import ResultsStore
+from benchsuite.store import CorruptResult, ResultsStore
 from benchsuite.sweep.planner import Planner
 
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
@@ -93,16 +93,21 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     planner = Planner(plan, registry)
     out = SweepPlan()
 
+    stored: set[str] = set()
+
     def lookup(cfg: dict):
         if force:
             return None
-        path = store.record_path(cfg)
-        if path.exists():
-            out.stored += 1
-            return store.load(cfg)
-        return None
+        try:
+            rec = store.load(cfg)
+        except CorruptResult:                # the sweep will warn and recompute it: it is needed
+            return None
+        if rec is not None:
+            stored.add(planner.key_of(cfg))  # each unit once, however often the analysis asks
+        return rec
 
     an = planner.analyse(lookup)
+    out.stored = len(stored)
     out.needed = list(an.needed)
     out.adaptive = "stability" in plan["tables"] and not an.complete
     case, solver = plan["case"]["name"], plan["solver"]["name"]

@@ -274,8 +274,10 @@ def write_manifest(store: ResultsStore, outcome: SweepOutcome, command: str) -> 
         "reference": an.reference, "wall_time_s": outcome.wall_time_s,
         "counts": {"total": outcome.total, "reused": outcome.reused, "computed": outcome.computed,
                    "failed": len(outcome.failures), "corrupt": len(outcome.corrupt)},
-        "stability_limits": {s: {"stability_limit": ss.stability()[0], "stability_status": ss.bounded_status,
-                                 "accuracy_limit": ss.accuracy()[0], "accuracy_below": ss.accuracy()[1],
+        "stability_limits": {s: {"stability_limit": ss.stability()[0] if ss.bounded_status == "done" else None,
+                                 "stability_status": ss.bounded_status,
+                                 "accuracy_limit": ss.accuracy()[0] if ss.status == "done" else None,
+                                 "accuracy_below": ss.accuracy()[1] if ss.status == "done" else None,
                                  "status": ss.status}
                              for s, ss in an.stability.items()},
     })

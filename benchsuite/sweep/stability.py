@@ -128,9 +128,7 @@ class StabilityScan:
                     last_fail, k = m, k + 2
                     continue
             lo, hi = last_fail, n
-            if lo is None:
-                return self._finish(hi, None)
-            while hi - lo > 1:
+            while lo is not None and hi - lo > 1:
                 mid = (lo + hi) // 2
                 if mid not in v:
                     return mid
@@ -141,7 +139,7 @@ class StabilityScan:
             # a limit is a claim about every N above it: where the grid point that confirmed it lies at
             # most DENSE_SPAN above it, every N between them is tested too (claimed() then takes the N
             # from which every tested N passes); wider spans, at large N, cost too many runs
-            top = grid[k + 1] if k + 1 < len(grid) else hi
+            top = grid[k + 1] if k + 1 < len(grid) else n
             if top - hi <= self.DENSE_SPAN:
                 for m in range(hi + 1, top):
                     if m not in v:

@@ -61,6 +61,7 @@ def run(ctx: StudyContext) -> dict:
             c = dataclasses.replace(base, mach=float(M))
             flow = make_solver(c, "euler2d")
             v0 = v_start if v_start is not None else reference_flutter(c, flow)[0]
+            v0 = c.vstar if v0 is None else v0        # no reference speed for this solver: the case's V*
             t0 = time.perf_counter()
             r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP, xtol=xtol,
                              on_run=lambda x: ctx.progress(f"M {M:g}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"))
@@ -129,9 +130,12 @@ def _write_report(ctx: StudyContext, base, points: list[dict], cfg: dict, scheme
            "meets first, and a root whose growing side turns outside 0.5-2 times the reference flutter frequency "
            "is a parasitic mode's (status `unstable`). The runs of each search, in the order they ran (V*, growth "
            "rate per unit tau = omega_alpha t, omega / omega_alpha):", ""]
+    def num(x, spec: str) -> str:                 # a run that could not be identified stores None (JSON's NaN)
+        return "—" if x is None or x != x else format(x, spec)
+
     for p in points:
-        md.append(f"- M {p['mach']:g} (from {p['start']:.4g}): " + "; ".join(
-            f"{r['vstar']:.4f} {r['growth_rate']:+.4f} {r['frequency']:.3f}" for r in p["runs"]))
+        md.append(f"- M {p['mach']:g} (from {num(p['start'], '.4g')}): " + "; ".join(
+            f"{r['vstar']:.4f} {num(r['growth_rate'], '+.4f')} {num(r['frequency'], '.3f')}" for r in p["runs"]))
     md.append("")
     ctx.write_text("report.md", "\n".join(md))
 
