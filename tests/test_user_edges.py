@@ -237,3 +237,18 @@ def test_a_flutter_error_below_the_search_resolution_is_not_a_measured_zero(caps
     e = d["relative_error"]
     assert d["relative_error_text"] == ("< 1e-08" if abs(e) < 1e-8 else f"{e:+.3e}")
     assert e != 0.0
+
+
+def test_the_plan_counts_a_failed_unit_as_one_to_compute(tmp_path):
+    """A stored failure is recomputed by the sweep, so its plan counts it to compute, not as stored."""
+    from benchsuite.simulate import resolve_case
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan
+    from benchsuite.sweep.estimate import plan_sweep
+
+    plan = make_plan(resolve_case("typical-section"), "theodorsen", ["hlm4"], [40], periods=6.0, tables="convergence")
+    store = ResultsStore(tmp_path)
+    (cfg,) = plan_sweep(plan, store).needed
+    store.save(cfg, {"status": "failed", "error": "made up", "traceback": ""})
+    again = plan_sweep(plan, store)
+    assert len(again.needed) == 1 and again.stored == 0

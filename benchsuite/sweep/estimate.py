@@ -102,8 +102,9 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
             rec = store.load(cfg)
         except CorruptResult:                # the sweep will warn and recompute it: it is needed
             return None
-        if rec is not None:
-            stored.add(planner.key_of(cfg))  # each unit once, however often the analysis asks
+        if rec is None or rec.status == "failed":
+            return None                      # a failed unit is recomputed by the sweep: one to compute
+        stored.add(planner.key_of(cfg))      # each unit once, however often the analysis asks
         return rec
 
     an = planner.analyse(lookup)
