@@ -14,15 +14,15 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from benchsuite.errors import BenchsuiteError, SettingsError
 
-if TYPE_CHECKING:  # pragma: no cover
-    from benchsuite.structure import Structure
+# ``Structure`` (benchsuite.structure) appears in annotations only, as a name: structure imports this
+# module, never the other way round.
 
 __all__ = [
     "BenchsuiteError",

@@ -2,6 +2,6 @@
 
 import sys
 
-from benchsuite.cli import main
+from . import main  # the package's own entry point (within the cli layer)
 
 sys.exit(main())

@@ -102,22 +102,9 @@ def test_residual_taichi_vs_numpy(benchmark, level):
     batch = max(3, int(2e5 // m.n_cells))  # about the same wall time per side and round
 
     def rounds():
-        import time
+        from interleave import interleaved
 
-        for _ in range(15):
-            k.residual()  # untimed: numpy's round leaves the caches and Taichi's thread pool cold
-            ti.sync()
-            t0 = time.perf_counter()
-            for _ in range(batch):
-                k.residual()
-            ti.sync()
-            t1 = time.perf_counter()
-            ref(U)  # untimed, likewise
-            t2 = time.perf_counter()
-            ref(U)
-            t3 = time.perf_counter()
-            times["taichi"].append((t1 - t0) / batch)
-            times["numpy"].append(t3 - t2)
+        times["taichi"], times["numpy"] = interleaved(k.residual, lambda: ref(U), ti.sync, 15, batch)
 
     benchmark.pedantic(rounds, rounds=1, iterations=1)
     tt, tn = float(np.median(times["taichi"])), float(np.median(times["numpy"]))

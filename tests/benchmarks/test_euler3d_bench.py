@@ -78,7 +78,7 @@ def test_residual3d_numpy(benchmark):
 
 
 _SIDE_BY_SIDE = """
-import importlib.util, json, sys, time
+import importlib.util, json, os, sys, time
 import numpy as np
 sys.path.insert(0, {tests!r})
 spec = importlib.util.spec_from_file_location("euler3d_bench", {path!r})
@@ -89,20 +89,9 @@ from benchsuite_plugins.flow.euler3d.reference import NumpyResidual3D
 ti, k, U = mod._state()
 ref = NumpyResidual3D.from_kernels(k)
 k.residual(); ref(U); ti.sync()
-tt, tn = [], []
-for _ in range({rounds}):
-    k.residual(); ti.sync()  # untimed: numpy's round leaves the caches cold
-    t0 = time.perf_counter()
-    for _ in range({batch}):
-        k.residual()
-    ti.sync()
-    t1 = time.perf_counter()
-    ref(U)  # untimed, likewise
-    t2 = time.perf_counter()
-    ref(U)
-    t3 = time.perf_counter()
-    tt.append((t1 - t0) / {batch})
-    tn.append(t3 - t2)
+sys.path.insert(0, os.path.dirname({path!r}))
+from interleave import interleaved
+tt, tn = interleaved(k.residual, lambda: ref(U), ti.sync, {rounds}, {batch})
 print(json.dumps(dict(taichi_s=float(np.median(tt)), numpy_s=float(np.median(tn)), cells=k.n_cells,
                       threads=taichi_threads(), taichi_rounds=tt, numpy_rounds=tn)))
 """
