@@ -80,12 +80,10 @@ def test_density_basis_scales_only_the_forces(case):
         WingScaling.from_structure(st, "sea-level")
 
 
-def test_a_run_before_its_solver_is_installed_is_one_clear_error(registry, capsys):
-    """The case names euler3d, which comes later: listing cases works, and a run says which solver is missing."""
-    from benchsuite.cli import ExitCode, main
+def test_the_case_s_solver_is_installed_and_listed(registry, capsys):
+    """The case names euler3d, and the command line lists both."""
+    from benchsuite.cli import main
 
-    if "euler3d" in registry.names("solvers"):
-        pytest.skip("euler3d is installed")
+    assert "euler3d" in registry.names("solvers")
+    assert main(["list", "solvers"]) == 0 and "euler3d" in capsys.readouterr().out
     assert main(["list", "cases", "--json"]) == 0 and "agard445.6" in capsys.readouterr().out
-    assert main(["run", "--case", "agard445.6"]) == ExitCode.USAGE_ERROR
-    assert "unknown flow solver 'euler3d'" in capsys.readouterr().err

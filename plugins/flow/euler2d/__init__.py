@@ -32,7 +32,7 @@ __all__ = ["cache_dir", "code_digest", "ensure_taichi", "taichi_threads"]
 #: The modules whose code determines a solution (a steady state, a unit of a study): their digest keys
 #: the steady-state cache, so that a cached state is always one this code computed.
 SOLUTION_MODULES = ("physics.py", "kernels.py", "multigrid.py", "mesh.py", "solver.py")
-_FV_MODULES = ("taichi_setup.py", "dual_time.py", "jst.py")
+_FV_MODULES = ("taichi_setup.py", "dual_time.py", "jst.py", "driver.py")
 
 
 def code_digest() -> str:

@@ -90,13 +90,20 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from benchsuite.api import BenchsuiteError, Case, FlowSolver, RunSetup, Setting
+from benchsuite.api import BenchsuiteError, Case, RunSetup, Setting
 from benchsuite.hookspecs import hookimpl
 from benchsuite.progress import note
 from benchsuite.provenance import git_commit
-from benchsuite_plugins.flow.euler2d import cache_dir, code_digest
+from benchsuite_plugins.flow.euler2d import code_digest
 from benchsuite_plugins.flow.euler2d.mesh import AIRFOILS, LEVELS, make_mesh
-from benchsuite_plugins.flow.fv.dual_time import bdf_step, load_steady, save_steady
+from benchsuite_plugins.flow.fv.driver import (
+    DualTimeSolver,
+    FlowDivergedError,
+    check_settings,
+    common_settings,
+    steady_iterations,
+)
+from benchsuite_plugins.flow.fv.dual_time import bdf_step
 
 __all__ = ["Euler2D", "FlowDivergedError", "benchsuite_flow_solvers"]
 
@@ -108,12 +115,7 @@ STALL_CYCLES = 15  # from this cycle on, a step whose residual is above its star
 # minimum, has stalled (see Euler2D._pseudo_solve)
 
 
-class FlowDivergedError(BenchsuiteError):
-    """The flow solution failed: negative density or pressure, a non-finite or growing residual,
-    or a steady state that does not converge."""
-
-
-class Euler2D(FlowSolver):
+class Euler2D(DualTimeSolver):
     """Cell-centred JST finite-volume Euler solver on a moving O-grid, Taichi kernels on the CPU."""
 
     name: ClassVar[str] = "euler2d"
@@ -122,7 +124,6 @@ class Euler2D(FlowSolver):
     )
     settings_spec: ClassVar[dict[str, Setting]] = {
         "mesh": Setting("coarse", "mesh level", tuple(LEVELS)),
-        "alpha0": Setting(0.0, "mean angle of attack, degrees (free-stream direction)"),
         "cfl": Setting(6.0, "pseudo-time CFL number of the five-stage scheme with residual smoothing"),
         "multigrid": Setting(4, "multigrid levels of the pseudo-time iterations of a physical step (1: single grid)"),
         "cycle": Setting("v", "multigrid cycle", ("v", "w")),
@@ -130,26 +131,16 @@ class Euler2D(FlowSolver):
         "coarse_smoothing": Setting(0.0, "implicit residual smoothing coefficient on the coarse levels"),
         "coarse_e2": Setting(0.15, "first-order dissipation coefficient of the coarse levels"),
         "smoothing": Setting(0.8, "implicit residual smoothing coefficient (0: off)"),
-        "k2": Setting(0.5, "JST second-difference coefficient kappa2"),
-        "k4": Setting(1.0 / 32.0, "JST fourth-difference coefficient kappa4"),
         "time_order": Setting(2, "order in physical time: BDF1, BDF2, or BDF3 (3: started by a trapezoidal and a "
                               "BDF2 step, so that the start is third-order too)", (1, 2, 3)),
-        "pseudo_tol": Setting(1.0e-2, "pseudo-time convergence: drop of the unsteady residual per step"),
-        "pseudo_max_iter": Setting(150, "cap on pseudo-iterations per physical step"),
         "extrapolation": Setting(1, "order of the polynomial extrapolation in time that starts each step's "
                                     "pseudo-iterations (0: from U^n)", (0, 1, 2, 3)),
-        "steady_drop": Setting(1.0e-6, "steady state: residual drop"),
-        "steady_max_iter": Setting(30000, "steady state: cap on iterations (not reaching the drop is an error)"),
-        "steady_cache": Setting(True, "keep steady solutions on disk under $BENCHSUITE_CACHE_DIR/euler2d"),
+        **common_settings("euler2d", pseudo_max_iter=150, steady_drop=1.0e-6, steady_max_iter=30000),
     }
 
     def __init__(self, **settings: Any) -> None:
         super().__init__(**settings)
-        s = self.settings
-        if s["cfl"] <= 0 or s["smoothing"] < 0 or s["k2"] < 0 or s["k4"] < 0:
-            raise BenchsuiteError("euler2d: cfl must be positive and smoothing, k2, k4 non-negative")
-        if not (0 < s["pseudo_tol"] < 1) or s["pseudo_max_iter"] < 1:
-            raise BenchsuiteError("euler2d: pseudo_tol must lie in (0, 1) and pseudo_max_iter be >= 1")
+        check_settings(self.name, self.settings)
         self.kernels = None
         self.mesh = None
         self.mach: float | None = None
@@ -277,18 +268,13 @@ class Euler2D(FlowSolver):
                        k2=s["k2"], k4=s["k4"], steady_drop=s["steady_drop"], cfl=s["cfl"], smoothing=s["smoothing"])
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
 
-    def steady_state(self) -> dict:
-        """Converge (or load) the steady solution at ``alpha0``; returns its info (cl, cd, cm, iterations)."""
+    def steady_shape(self) -> tuple[int, ...]:
+        """The steady state's array shape (cells by conserved variables)."""
+        return (self.mesh.ni, self.mesh.nj, 4)
+
+    def _converge_steady(self) -> tuple[np.ndarray, dict]:
         s = self.settings
         k = self.kernels
-        path = cache_dir() / "euler2d" / f"steady-{self.steady_key()}.npy"
-        cached = load_steady(path, (self.mesh.ni, self.mesh.nj, 4)) if s["steady_cache"] else None
-        if cached is not None:              # (an unreadable entry or one of another shape is recomputed)
-            self._steady_U, info = cached
-            k.U.from_numpy(self._steady_U)
-            k.primitives(0, 0.0)
-            self.steady_info = dict(info, cached=True)
-            return self.steady_info
         t0 = time.perf_counter()
         try:
             it, r, r0 = self._steady_iterations(s["cfl"], s["smoothing"])
@@ -303,44 +289,20 @@ class Euler2D(FlowSolver):
         finally:
             self.mg.set_smoothing(s["smoothing"], s["coarse_smoothing"])
         k.primitives(0, 0.0)
-        self._steady_U = k.U.to_numpy()
         info = dict(self.coefficients(), iterations=it, residual_drop=r / r0, smoother=smoother, key=self.steady_key(),
                     code=code_digest(), computed_at=git_commit(),
                     mach=self.mach, alpha0=float(s["alpha0"]), airfoil=self.mesh.airfoil, level=self.mesh.level,
                     far_field=float(self.mesh.far_field), wall_time_s=time.perf_counter() - t0)
-        if s["steady_cache"]:
-            save_steady(path, self._steady_U, info)
-        self.steady_info = dict(info, cached=False)
-        return self.steady_info
+        return k.U.to_numpy(), info
 
     def _steady_iterations(self, cfl: float, smoothing: float) -> tuple[int, float, float]:
         """Steady iterations on the fine grid from the free stream, until the residual falls by
-        ``steady_drop``: ``(iterations, residual, initial residual)``; FlowDivergedError otherwise."""
+        ``steady_drop`` (single grid: the steady multigrid cycle is not robust):
+        ``(iterations, residual, initial residual)``; FlowDivergedError otherwise."""
         s = self.settings
-        k = self.kernels
-        k.set_smoothing(smoothing, smoothing)
-        k.fill(*self.Winf)
-        k.take_bad()
-        k.begin_pseudo(cfl)
-        r0 = None
-        it = 0
-        r = float("nan")
-        for it in range(1, int(s["steady_max_iter"]) + 1):
-            r = k.pseudo_iteration(cfl)  # single grid: the steady multigrid cycle is not robust
-            if r0 is None:
-                r0 = r
-            if k.take_bad() or not math.isfinite(r):
-                raise FlowDivergedError(
-                    f"euler2d: steady state diverged at iteration {it} (Mach {self.mach:g}, alpha0 {s['alpha0']:g} deg)"
-                )
-            if r <= s["steady_drop"] * r0:
-                return it, r, r0
-            if it % 500 == 0:
-                note(f"euler2d: steady state, iteration {it}: residual drop {r / r0:.2e} (target {s['steady_drop']:.0e})")
-        raise FlowDivergedError(
-            f"euler2d: steady state reached a residual drop of {r / r0:.2e} in {it} iterations, "
-            f"not {s['steady_drop']:.0e} (raise steady_max_iter or lower steady_drop)"
-        )
+        self.kernels.set_smoothing(smoothing, smoothing)
+        return steady_iterations(self.kernels, self.Winf, cfl, s["steady_drop"], s["steady_max_iter"],
+                                 f"euler2d (Mach {self.mach:g}, alpha0 {s['alpha0']:g} deg)")
 
     # --- motion, forces -------------------------------------------------------------------------
     def _move(self, q: NDArray, qdot: NDArray) -> None:

@@ -22,7 +22,28 @@ Laid out as :mod:`~benchsuite_plugins.flow.euler2d`, what both share in :mod:`~b
 ``reference``
     The same residual and geometry in vectorised numpy, the cross-check and the benchmarks' baseline.
 
-No flow solver is registered yet (the dual-time driver, multigrid, forces and the FlowSolver adapter
-come next).  Taichi is initialised by :func:`~benchsuite_plugins.flow.fv.taichi_setup.ensure_taichi`;
+``forces``
+    The generalised aerodynamic forces on the deformed wall.
+``solver``
+    The FlowSolver plugin ``euler3d``: the modal coupling, dual time stepping, the steady state.
+
+Taichi is initialised by :func:`~benchsuite_plugins.flow.fv.taichi_setup.ensure_taichi`;
 importing this package never calls ``ti.init``.
 """
+
+from pathlib import Path
+
+from benchsuite_plugins.flow.fv import taichi_setup as _ts
+from benchsuite_plugins.flow.fv.taichi_setup import cache_dir, ensure_taichi, taichi_threads  # noqa: F401
+
+__all__ = ["cache_dir", "code_digest", "ensure_taichi", "taichi_threads"]
+
+#: The modules whose code determines a solution: their digest keys the steady-state cache.
+SOLUTION_MODULES = ("physics.py", "hexahedra.py", "kernels.py", "mesh.py", "geometry.py", "solver.py")
+_FV_MODULES = ("taichi_setup.py", "dual_time.py", "jst.py", "driver.py")
+
+
+def code_digest() -> str:
+    """The digest of euler3d's solution modules and the shared ``fv`` modules they use."""
+    here = Path(__file__).resolve().parent
+    return _ts.code_digest(here, SOLUTION_MODULES) + _ts.code_digest(here.parent / "fv", _FV_MODULES)[:8]
