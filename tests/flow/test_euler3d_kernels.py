@@ -277,7 +277,7 @@ def test_stage_is_the_point_implicit_update_of_the_unsteady_residual():
     r = NumpyResidual3D.from_kernels(k)(U, phi, inv_dt, Sn)
     a = alpha / (1.0 + alpha * phi * dtau * inv_dt)
     expected = U - (a * dtau / V)[..., None] * r
-    ssq = k.stage(alpha, 1.0, phi, inv_dt, 0, cfl)
+    ssq = k.stage(alpha, 1.0, phi, inv_dt, 0, cfl, 0)
     change = np.abs(expected - U).max()
     assert change > 1e-4
     assert np.abs(k.U.to_numpy() - expected).max() < 1e-12 * change
@@ -297,6 +297,48 @@ def test_stage_is_the_point_implicit_update_of_the_unsteady_residual():
             Sm, Vm = 0.5 * (S[tuple(lo)] + S[tuple(hi)]), 0.5 * (Vg[tuple(lo)] + Vg[tuple(hi)])
         lam = lam + np.abs(np.sum(Wq * Sm, axis=-1) - Vm) + c * np.linalg.norm(Sm, axis=-1)
     np.testing.assert_allclose(dtau, cfl * V / lam, rtol=1e-12)
+
+
+def _line_operator(x, eps, axis):
+    """``(1 - eps delta^2) x`` along ``axis`` with the ends' ``1 + eps`` (the smoothing's matrix)."""
+    x = np.moveaxis(x, axis, 0)
+    y = (1.0 + 2.0 * eps) * x
+    y[0] -= eps * x[0]
+    y[-1] -= eps * x[-1]
+    y[1:] -= eps * x[:-1]
+    y[:-1] -= eps * x[1:]
+    return np.moveaxis(y, 0, axis)
+
+
+def test_residual_smoothing_solves_the_three_line_systems():
+    """A stage with implicit residual smoothing applies ``a x`` with
+    ``(1 - e_i d_i^2)(1 - e_j d_j^2)(1 - e_k d_k^2) x = dtau R* / V`` (Jameson & Baker), each line
+    cut at its ends (the i lines at the seam): the product of the three tridiagonal operators,
+    applied here in numpy, gives back the unsmoothed update; and switched off it is the plain stage."""
+    X0, kt = _grid(seed=13)
+    k = Euler3DKernels(X0, kt)
+    k.set_freestream(0.8, 0.02)
+    rng = np.random.default_rng(14)
+    U = _state(k, rng, amp=0.01)
+    cfl, alpha = 2.0, 0.25
+    k.begin_pseudo(cfl)
+    dtau, V = k.dtau.to_numpy(), k.vol.to_numpy()
+    r = NumpyResidual3D.from_kernels(k)(U, 0.0, 0.0, np.zeros_like(U))
+    b = (dtau / V)[..., None] * r
+    eps = (0.6, 0.8, 0.5)
+    k.set_smoothing(*eps)
+    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 1)
+    x = (U - k.U.to_numpy()) / alpha
+    back = x
+    for axis, e in enumerate(eps):
+        back = _line_operator(back, e, axis)
+    assert np.abs(x - b).max() > 0.05 * np.abs(b).max()        # it did smooth
+    assert np.abs(back - b).max() < 1e-11 * np.abs(b).max()
+    k.set_smoothing(0.0, 0.0, 0.0)
+    _state(k, np.random.default_rng(14), amp=0.01)
+    k.begin_pseudo(cfl)
+    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 0)
+    np.testing.assert_allclose((U - k.U.to_numpy()) / alpha, b, rtol=0, atol=1e-12 * np.abs(b).max())
 
 
 def test_bad_grids_are_refused():

@@ -178,7 +178,14 @@ import numpy as np
 import taichi as ti
 
 from benchsuite_plugins.flow.euler2d import ensure_taichi, taichi_threads
-from benchsuite_plugins.flow.fv.jst import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size  # noqa: F401
+from benchsuite_plugins.flow.fv.jst import (  # noqa: F401
+    RK5_ALPHA,
+    RK5_BETA,
+    SERIAL_CELLS,
+    TASKS_PER_THREAD,
+    line_smoothing_factors,
+    task_size,
+)
 from benchsuite_plugins.flow.euler2d.physics import (
     GAMMA,
     ale_flux,
@@ -201,22 +208,6 @@ def block_lines(nj: int, min_blocks: int = 8) -> int:
         if nj % jb == 0 and nj // jb >= min_blocks:
             return jb
     return 1
-
-
-def line_smoothing_factors(n: int, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Thomas factors ``(c', 1/den)`` of ``-eps x[j-1] + (1+2 eps) x[j] - eps x[j+1]`` (ends ``1+eps``)."""
-    a = c = -eps
-    b = np.full(n, 1.0 + 2.0 * eps)
-    b[0] = b[-1] = 1.0 + eps
-    cp = np.zeros(n)
-    inv = np.zeros(n)
-    prev = 0.0
-    for k in range(n):  # n numbers, once per solver: not a loop over cells
-        den = b[k] - a * prev
-        inv[k] = 1.0 / den
-        cp[k] = c * inv[k] if k < n - 1 else 0.0
-        prev = cp[k]
-    return cp, inv
 
 
 @ti.data_oriented

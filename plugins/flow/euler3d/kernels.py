@@ -146,7 +146,14 @@ import numpy as np
 import taichi as ti
 
 # dimension-independent Taichi set-up and task sizing, shared with euler2d for now
-from benchsuite_plugins.flow.fv.jst import RK5_ALPHA, RK5_BETA, SERIAL_CELLS, TASKS_PER_THREAD, task_size
+from benchsuite_plugins.flow.fv.jst import (
+    RK5_ALPHA,
+    RK5_BETA,
+    SERIAL_CELLS,
+    TASKS_PER_THREAD,
+    line_smoothing_factors,
+    task_size,
+)
 from benchsuite_plugins.flow.fv.taichi_setup import ensure_taichi, taichi_threads
 from benchsuite_plugins.flow.euler3d.hexahedra import hex_volume, quad_vector
 from benchsuite_plugins.flow.euler3d.physics import (
@@ -227,10 +234,14 @@ class Euler3DKernels:
         self.n_tasks = 1 if self.serial else min(threads, ni)
         self.hI, self.hJ = V5((self.n_tasks, nj, nk)), V5((self.n_tasks, nk))
         self.Winf = ti.Vector.field(5, ti.f64, shape=())
-        self.par = S((2,))  # k2, k4
+        self.par = S((5,))  # k2, k4, and the residual smoothing's eps_i, eps_j, eps_k
+        self.cpi, self.invi = S((ni,)), S((ni,))  # the smoothing lines' Thomas factors
+        self.cpj, self.invj = S((nj,)), S((nj,))
+        self.cpk, self.invk = S((nk,)), S((nk,))
         self.bad = ti.field(ti.i32, shape=())
         self.set_grid(X)
         self.set_dissipation(0.5, 1.0 / 32.0)
+        self.set_smoothing(0.0, 0.0, 0.0)
 
     # --- parameters and grid ----------------------------------------------------------------
     @staticmethod
@@ -249,6 +260,17 @@ class Euler3DKernels:
         """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`."""
         self.par[0] = float(k2)
         self.par[1] = float(k4)
+
+    def set_smoothing(self, eps_i: float, eps_j: float, eps_k: float) -> None:
+        """Implicit residual smoothing coefficients along ``i``, ``j`` and ``k`` (0 switches a
+        direction off; module notes)."""
+        self.eps = (max(float(eps_i), 0.0), max(float(eps_j), 0.0), max(float(eps_k), 0.0))
+        for d, (n, cp, inv) in enumerate(((self.ni, self.cpi, self.invi), (self.nj, self.cpj, self.invj),
+                                          (self.nk, self.cpk, self.invk))):
+            self.par[2 + d] = self.eps[d]
+            c, v = line_smoothing_factors(n, self.eps[d])
+            cp.from_numpy(c)
+            inv.from_numpy(v)
 
     def set_freestream(self, mach: float, alpha: float, beta: float = 0.0) -> np.ndarray:
         """Free stream (:func:`~benchsuite_plugins.flow.euler3d.physics.freestream`); returns it."""
@@ -679,11 +701,13 @@ class Euler3DKernels:
 
     # --- pseudo-time stage ------------------------------------------------------------------
     @ti.kernel
-    def stage(self, alpha: ti.f64, beta: ti.f64, phi: ti.f64, inv_dt: ti.f64, last: ti.i32, cfl: ti.f64) -> ti.f64:
+    def stage(self, alpha: ti.f64, beta: ti.f64, phi: ti.f64, inv_dt: ti.f64, last: ti.i32, cfl: ti.f64,
+              smooth: ti.i32) -> ti.f64:
         """One Runge-Kutta stage (module notes); returns ``sum (R*_rho / V)^2`` of the stage's input.
 
         Expects ``W`` current for ``U``, ``U0`` and ``dtau`` of the iteration; leaves ``U``, ``W`` and, at the
-        ``last`` stage, ``U0 = U`` and the new ``dtau``."""
+        ``last`` stage, ``U0 = U`` and the new ``dtau``.  With ``smooth``, the update
+        ``dtau R* / V`` is smoothed along ``i``, ``j`` and ``k`` before it is applied (``R`` holds it)."""
         diss = beta > 0.0
         self._sensors(diss)
         self._i_faces(diss, True)
@@ -706,13 +730,74 @@ class Euler3DKernels:
                 r = conv - D + inv_dt * (phi * V * self.U0[i, j, k] - self.Sn[i, j, k])
                 total += (r[0] / V) ** 2
                 dt = self.dtau[i, j, k]
-                a = alpha / (1.0 + alpha * phi * dt * inv_dt)
-                Uc = self.U0[i, j, k] - (a * dt / V) * r
-                self.U[i, j, k] = Uc
-                if last:
-                    self.U0[i, j, k] = Uc
+                if smooth:
+                    self.R[i, j, k] = (dt / V) * r
+                else:
+                    a = alpha / (1.0 + alpha * phi * dt * inv_dt)
+                    Uc = self.U0[i, j, k] - (a * dt / V) * r
+                    self.U[i, j, k] = Uc
+                    if last:
+                        self.U0[i, j, k] = Uc
+        ti.loop_config(serialize=ti.static(self.serial))
+        for j in range(self.nj):  # the i lines of plane j (cut at the seam), k innermost
+            if smooth:
+                self._smooth_i(j)
+        ti.loop_config(serialize=ti.static(self.serial))
+        for i in range(self.ni):  # plane i: its j lines, its k lines, the update
+            if smooth:
+                self._smooth_jk(i)
+                for j, k in ti.ndrange(self.nj, self.nk):
+                    a = alpha / (1.0 + alpha * phi * self.dtau[i, j, k] * inv_dt)
+                    Uc = self.U0[i, j, k] - a * self.R[i, j, k]
+                    self.U[i, j, k] = Uc
+                    if last:
+                        self.U0[i, j, k] = Uc
         self._primitive_loop(last, cfl, True)
         return total
+
+    @ti.func
+    def _smooth_i(self, j):
+        """``(1 - eps_i delta_i^2) x = R`` on the lines ``(j, k)`` over ``i``, in place (Thomas)."""
+        e = self.par[2]
+        if e > 0.0:
+            for k in range(self.nk):
+                self.R[0, j, k] = self.R[0, j, k] * self.invi[0]
+            for i in range(1, self.ni):
+                for k in range(self.nk):
+                    self.R[i, j, k] = (self.R[i, j, k] + e * self.R[i - 1, j, k]) * self.invi[i]
+            for ii in range(self.ni - 1):
+                i = self.ni - 2 - ii
+                for k in range(self.nk):
+                    self.R[i, j, k] = self.R[i, j, k] - self.cpi[i] * self.R[i + 1, j, k]
+
+    @ti.func
+    def _smooth_jk(self, i):
+        """The same along ``j`` (lines ``(i, k)``) and then along ``k`` (lines ``(i, j)``) of plane ``i``."""
+        e = self.par[3]
+        if e > 0.0:
+            for k in range(self.nk):
+                self.R[i, 0, k] = self.R[i, 0, k] * self.invj[0]
+            for j in range(1, self.nj):
+                for k in range(self.nk):
+                    self.R[i, j, k] = (self.R[i, j, k] + e * self.R[i, j - 1, k]) * self.invj[j]
+            for jj in range(self.nj - 1):
+                j = self.nj - 2 - jj
+                for k in range(self.nk):
+                    self.R[i, j, k] = self.R[i, j, k] - self.cpj[j] * self.R[i, j + 1, k]
+        e = self.par[4]
+        if e > 0.0:
+            for j in range(self.nj):
+                prev = self.R[i, j, 0] * self.invk[0]
+                self.R[i, j, 0] = prev
+                for k in range(1, self.nk):
+                    prev = (self.R[i, j, k] + e * prev) * self.invk[k]
+                    self.R[i, j, k] = prev
+                nxt = self.R[i, j, self.nk - 1]
+                for kk in range(self.nk - 1):
+                    k = self.nk - 2 - kk
+                    y = self.R[i, j, k] - self.cpk[k] * nxt
+                    self.R[i, j, k] = y
+                    nxt = y
 
     # --- sequences of kernels ---------------------------------------------------------------
     def begin_pseudo(self, cfl: float) -> None:
@@ -722,8 +807,9 @@ class Euler3DKernels:
     def pseudo_iteration(self, cfl: float, phi: float = 0.0, inv_dt: float = 0.0) -> float:
         """One five-stage pseudo-time iteration; returns the RMS of ``R*_rho / V`` at its first stage."""
         norm = 0.0
+        smooth = int(max(self.eps) > 0.0)
         for s in range(5):
-            ssq = self.stage(RK5_ALPHA[s], RK5_BETA[s], phi, inv_dt, int(s == 4), cfl)
+            ssq = self.stage(RK5_ALPHA[s], RK5_BETA[s], phi, inv_dt, int(s == 4), cfl, smooth)
             if s == 0:
                 norm = float(np.sqrt(ssq / self.n_cells))
         return norm

@@ -34,9 +34,16 @@ five-stage pseudo-time iterations (:meth:`Euler3DKernels.pseudo_iteration`) with
 term point-implicit, until the RMS density residual of the unsteady equations falls by
 ``pseudo_tol`` from its value at the initial guess (the linear extrapolation
 :math:`2 U^n - U^{n-1}`, from the third step on), at most ``pseudo_max_iter`` iterations; they go to
-``counters.pseudo_iterations``.  Not yet here: the implicit residual smoothing and the FAS multigrid
-of euler2d, so the pseudo-time CFL is the plain five-stage scheme's and a step takes more
-iterations than euler2d's.
+``counters.pseudo_iterations``.
+
+Pseudo-time acceleration, measured: implicit residual smoothing along ``i``, ``j`` and ``k``
+(the kernels' constant-coefficient Jameson-Baker smoothing, the setting ``smoothing``) did not pay
+here.  Coarse mesh, M 0.901, V* 0.37, N = 50, steps 4-8 of a bending-torsion motion from rest, at
+38748e4+ on this 2-core machine (loaded by a 2-worker sweep): CFL 2.5 without smoothing 86-91
+iterations a step; CFL 4 with 0.5, 125-134; CFL 6 with 0.8, 176-183; CFL 8 with 1.0, 199-300; CFL
+3.2 with 0.2, 83-86.  Without smoothing the count falls as 1/CFL: 67-71 at CFL 3.2, 59-64 at 3.6,
+53-57 at 4.0 (2.2 s a step).  So the default is the plain five-stage scheme at CFL 3.5 and the
+smoothing is off; euler2d's FAS multigrid is not here yet (the next step for the cost of a step).
 
 Steady state
 ------------
@@ -90,7 +97,8 @@ class Euler3D(DualTimeSolver):
     settings_spec: ClassVar[dict[str, Setting]] = {
         "mesh": Setting("coarse", "mesh level", tuple(LEVELS)),
         "density_basis": DENSITY_SETTING,
-        "cfl": Setting(2.5, "pseudo-time CFL number of the five-stage scheme"),
+        "cfl": Setting(3.5, "pseudo-time CFL number of the five-stage scheme"),
+        "smoothing": Setting(0.0, "implicit residual smoothing coefficient, the same along i, j and k (0: off)"),
         "time_order": Setting(2, "order in physical time: BDF1, BDF2, or BDF3 (3: started by a BDF1 and a BDF2 "
                               "step, so the start is second-order)", (1, 2, 3)),
         "extrapolation": Setting(1, "initial guess of each step's pseudo-iterations: 1, linear in time "
@@ -146,6 +154,7 @@ class Euler3D(DualTimeSolver):
         k = self.kernels
         s = self.settings
         k.set_dissipation(s["k2"], s["k4"])
+        k.set_smoothing(s["smoothing"], s["smoothing"], s["smoothing"])
         self.mach = mach
         self.alpha0 = math.radians(float(s["alpha0"]))
         self.Winf = k.set_freestream(mach, self.alpha0)
@@ -219,7 +228,7 @@ class Euler3D(DualTimeSolver):
         s = self.settings
         payload = dict(code=code_digest(), mesh=self.mesh.digest(), level=self.mesh.level,
                        mach=round(self.mach, 12), alpha0=round(float(s["alpha0"]), 12), k2=s["k2"], k4=s["k4"],
-                       steady_drop=s["steady_drop"], cfl=s["cfl"])
+                       steady_drop=s["steady_drop"], cfl=s["cfl"], smoothing=s["smoothing"])
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
 
     def steady_shape(self) -> tuple[int, ...]:
