@@ -149,3 +149,23 @@ def test_quality_and_where_its_extremes_lie(coarse, tmp_path):
     assert q["far_field_distance"] >= 10.0
     png = Q.plot_mesh(m, tmp_path / "mesh.png")
     assert png.stat().st_size > 10_000
+
+
+def test_mesh_study_reports_each_level_and_reuses_its_units(tmp_path, capsys):
+    """``benchsuite validate euler3d-mesh`` tabulates the quality of each level from stored units; a
+    second call computes nothing (every unit reused) and writes the same table."""
+    from benchsuite.cli import main
+
+    args = ["validate", "euler3d-mesh", "--set", "levels=coarse", "--set", "figure=", "--reports", str(tmp_path),
+            "--json"]
+    assert main(args) == 0
+    out = tmp_path / "meshes" / "euler3d"
+    report = (out / "report.md").read_text()
+    assert "| coarse | 96 x 28 x 40 = 107,520 |" in report and "Every cell has a positive volume." in report
+    csv = (out / "quality.csv").read_text().splitlines()
+    assert csv[0].startswith("level,ni,nj,nk,n_cells") and csv[1].startswith("coarse,96,28,40,107520")
+    units = list((out / "units").rglob("*.json"))
+    assert len(units) == 1
+    capsys.readouterr()
+    assert main(args) == 0
+    assert (out / "report.md").read_text().split("\n", 5)[-1] == report.split("\n", 5)[-1]

@@ -153,3 +153,11 @@ def test_harmonic_motion_converges_in_time_at_the_order_of_the_bdf_formula(regis
     print("observed orders (BDF1, BDF2):", orders)
     assert 0.8 < orders[1][-1] < 1.3, orders
     assert 1.7 < orders[2][-1] < 2.4, orders
+
+
+def test_reference_area_is_the_planform_s():
+    """cl's reference area, from the grid's wall nodes, is the trapezoid's b (c_r + c_t) / 2 in root chords."""
+    from benchsuite_plugins.flow.euler3d.mesh import make_mesh
+    from benchsuite_plugins.flow.euler3d.solver import _planform_area
+
+    assert _planform_area(make_mesh("coarse")) == pytest.approx(0.762 * (0.5587 + 0.3686) / 2 / 0.5587**2, rel=1e-12)

@@ -191,12 +191,16 @@ class Euler3DKernels:
         First spanwise cell layer whose ``j = 0`` face is the cut (``nk``: no cut).
     transparent_wall : bool
         Replace the slip wall by a characteristic far field (only for the free-stream test).
+    top_symmetry : bool
+        Make the last spanwise face ``k = nk`` a second symmetry plane instead of the far field: a
+        slab between two mirror planes, whose flow is two-dimensional (the 2D validation).
     serial : bool, optional
         Run every loop on the calling thread (default: grids under euler2d's ``SERIAL_CELLS``,
         or Taichi on one thread).
     """
 
-    def __init__(self, X: np.ndarray, k_tip: int, transparent_wall: bool = False, serial=None):
+    def __init__(self, X: np.ndarray, k_tip: int, transparent_wall: bool = False, serial=None,
+                 top_symmetry: bool = False):
         ensure_taichi()
         X = np.ascontiguousarray(X, dtype=np.float64)
         if X.ndim != 4 or X.shape[-1] != 3 or min(X.shape[:3]) < 5:
@@ -207,6 +211,7 @@ class Euler3DKernels:
             raise ValueError("euler3d: i must be periodic (X[ni] == X[0]) with ni even (the cut pairs i, ni-1-i)")
         if not 0 <= int(k_tip) <= nk:
             raise ValueError(f"euler3d: k_tip {k_tip} outside 0..{nk}")
+        self.top_symmetry = int(bool(top_symmetry))
         self._check_topology(X, int(k_tip))
         self.ni, self.nj, self.nk, self.k_tip = ni, nj, nk, int(k_tip)
         self.n_cells = ni * nj * nk
@@ -244,8 +249,7 @@ class Euler3DKernels:
         self.set_smoothing(0.0, 0.0, 0.0)
 
     # --- parameters and grid ----------------------------------------------------------------
-    @staticmethod
-    def _check_topology(X: np.ndarray, k_tip: int) -> None:
+    def _check_topology(self, X: np.ndarray, k_tip: int) -> None:
         """What the boundary treatment relies on: the cut's nodes coincide (``X[ni - i, 0, k] == X[i, 0, k]``
         for the node layers ``k >= k_tip`` of cut cells) and the symmetry plane's nodes lie in one plane
         ``y = const`` (``y = 0`` in the agreed layout; the mirror ghosts reverse ``rho v``)."""
@@ -255,6 +259,8 @@ class Euler3DKernels:
                              f"= {k_tip} (ni = {ni})")
         if np.any(X[:, :, 0, 1] != X[0, 0, 0, 1]):
             raise ValueError("euler3d: the symmetry plane's nodes (k = 0) must lie in the plane y = 0")
+        if self.top_symmetry and np.any(X[:, :, -1, 1] != X[0, 0, -1, 1]):
+            raise ValueError("euler3d: the second symmetry plane's nodes (k = nk) must lie in one plane y = const")
 
     def set_dissipation(self, k2: float, k4: float) -> None:
         """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`."""
@@ -634,10 +640,19 @@ class Euler3DKernels:
         self._k_face(i, j, 1, G0, U0, W0, U[i, j, 1], W[i, j, 1], U[i, j, 2], n0, nu[i, j, 1][2], diss, split)
         Ua = U[i, j, nk - 2]
         Ub = U[i, j, nk - 1]
-        self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, W[i, j, nk - 1], 2.0 * Ub - Ua,
-                     nu[i, j, nk - 2][2], nu[i, j, nk - 1][2], diss, split)
-        F = self._farfield_flux(Ub, W[i, j, nk - 1], self.Sk[i, j, nk], self.Lk[i, j, nk], self.Vk[i, j, nk])
-        self._store(self.Fk, self.Dk, (i, j, nk), F, vec5(0.0), split)
+        Wb = W[i, j, nk - 1]
+        nb = nu[i, j, nk - 1][2]
+        if ti.static(self.top_symmetry):  # the slab's second symmetry plane: mirror ghosts as at k = 0
+            Gb = mirror_y(Ub)
+            self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, Wb, Gb, nu[i, j, nk - 2][2], nb,
+                         diss, split)
+            self._k_face(i, j, nk, Ua, Ub, Wb, Gb, vec5(Wb[0], -Wb[1], Wb[2], Wb[3], Wb[4]), mirror_y(Ua), nb, nb,
+                         diss, split)
+        else:
+            self._k_face(i, j, nk - 1, U[i, j, nk - 3], Ua, W[i, j, nk - 2], Ub, Wb, 2.0 * Ub - Ua,
+                         nu[i, j, nk - 2][2], nb, diss, split)
+            F = self._farfield_flux(Ub, Wb, self.Sk[i, j, nk], self.Lk[i, j, nk], self.Vk[i, j, nk])
+            self._store(self.Fk, self.Dk, (i, j, nk), F, vec5(0.0), split)
 
     @ti.func
     def _face_sum(self, Fi: ti.template(), Fj: ti.template(), Fk: ti.template(), i, j, k):

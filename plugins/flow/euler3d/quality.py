@@ -167,9 +167,21 @@ def mesh_quality(mesh, fields: dict | None = None) -> dict[str, float]:
 
 
 def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
-    """Write a figure of the surface grid (the wall seen from above, with the closed tip), of one
-    span station's cut (near the section and whole), ``station`` (node ``k``) default mid-span, and
-    of the spanwise cut through mid-chord (the ``i = ni/4`` and ``3 ni/4`` grid surfaces) at the tip."""
+    """Write :func:`mesh_figure` to ``path``."""
+    import matplotlib.pyplot as plt
+
+    fig = mesh_figure(mesh, station)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def mesh_figure(mesh, station: int | None = None):
+    """A figure of the surface grid (the wall seen from above, with the closed tip), of one span
+    station's cut (near the section and whole), ``station`` (node ``k``) default mid-span, and of
+    the spanwise cut through mid-chord (the ``i = ni/4`` and ``3 ni/4`` grid surfaces) at the tip."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,8 +220,4 @@ def plot_mesh(mesh, path: str | Path, station: int | None = None) -> Path:
     ax[3].set(xlim=(b - 0.08, b + 0.08), ylim=(-0.06, 0.06), aspect="equal", xlabel="y / c_r", ylabel="z / c_r",
               title="mid-chord spanwise cut at the closed tip")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return fig

@@ -277,7 +277,7 @@ class Euler3D(DualTimeSolver):
         S = Sj[:, 0, : self.mesh.k_tip]
         dp = self.wall_pressure() - float(self.Winf[4])
         Fx, _, Fz = (-dp[..., None] * S).sum(axis=(0, 1))
-        area = self.mesh.meta.get("planform_area") or _planform_area(self.mesh)
+        area = _planform_area(self.mesh)
         a = self.alpha0
         return dict(cl=float((-Fx * math.sin(a) + Fz * math.cos(a)) / (Q_INF * area)),
                     cd=float((Fx * math.cos(a) + Fz * math.sin(a)) / (Q_INF * area)))
@@ -326,8 +326,9 @@ class Euler3D(DualTimeSolver):
 
 def _planform_area(mesh) -> float:
     """The half wing's planform area in grid units (root chords squared), from its wall nodes'
-    projection on the plane ``z = 0``: the upper surface's faces, ``k < k_tip``."""
-    X = mesh.X[:, 0, : mesh.k_tip + 1]
+    projection on the plane ``z = 0``: the upper surface's faces from the root to the geometric tip
+    (``k < k_wing``; the closed cap beyond it is not reference area)."""
+    X = mesh.X[:, 0, : mesh.k_wing + 1]
     ni = mesh.ni
     up = X[: ni // 2 + 1]
     x, y = up[..., 0], up[..., 1]

@@ -1,0 +1,18 @@
+"""The validation studies of ``euler3d``, registered through ``benchsuite_studies`` (``benchsuite
+validate`` lists and runs them; their units are stored beside their reports):
+
+``euler3d-mesh`` (:mod:`.mesh_quality`)
+    The quality of the generated O-H grids, where the extremes lie, and a figure.
+"""
+
+from __future__ import annotations
+
+from benchsuite.hookspecs import hookimpl
+from benchsuite_plugins.flow.euler3d.studies import mesh_quality
+
+__all__ = ["benchsuite_studies"]
+
+
+@hookimpl
+def benchsuite_studies():
+    return [mesh_quality.STUDY]
