@@ -1,0 +1,192 @@
+"""The ``euler3d-responses`` study: the wing's four generalised coordinates below, near and above flutter.
+
+One coupled simulation (:func:`benchsuite.simulate.simulate`) per flutter speed index, each a stored
+unit (kind ``response-3d``: the identification, the run's cost and its four modal histories, a few
+hundred samples each), so that processes started with one ``vstars`` each fill the same store and a
+last call with all of them only draws.  Writes ``responses.png`` (the paper's Fig. 9: q1-q4 against
+time, the identified growth rate and frequency on each panel's legend), ``responses.md`` and
+``responses.json``.
+
+Two identifications are reported for each run: the framework's (:meth:`Response.identify`, the
+fastest-growing significant mode over the run's last half, every channel scaled by its RMS, as the
+flutter search sees it) and the flutter branch's: the mode of the whole run's matrix pencil with the
+largest amplitude among those within 0.5-2 times the case's reference flutter frequency.  Where two
+runs' branches bracket zero growth, the report interpolates a flutter speed index between them
+linearly: an estimate from the responses, not the flutter search of ``benchsuite flutter``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from benchsuite.api import Setting
+from benchsuite.errors import SettingsError
+from benchsuite.study import Study, StudyContext
+
+__all__ = ["STUDY", "flutter_branch", "response_unit_config", "run"]
+
+FIGURE = "responses.png"
+VERSION = "euler3d-response-1"
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        out = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        out = []
+    if not out:
+        raise SettingsError(f"option 'vstars': expected comma-separated numbers, got {text!r}")
+    return out
+
+
+def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, periods: float) -> dict:
+    """What one run depends on: the case's structure and flow, the scheme, V*, N, its length and
+    every solver setting."""
+    from benchsuite.api import resolve_settings
+    from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
+
+    settings = resolve_settings("euler3d", Euler3D.settings_spec, case.solver_settings.get("euler3d", {}))
+    return dict(case=case.name, structure=dict(case.structure), mach=float(case.mach),
+                flutter_frequency=float(case.flutter_frequency), perturbation=dict(case.perturbation),
+                scheme=scheme, vstar=float(vstar), n_per_period=int(n_per_period), periods=float(periods),
+                settings=settings, version=f"{SCHEME_VERSION}/{VERSION}")
+
+
+def flutter_branch(modes: list[dict], frequency: float) -> dict | None:
+    """The mode of largest amplitude within 0.5-2 times ``frequency`` (``None`` if there is none)."""
+    near = [m for m in modes if 0.5 * frequency <= m["frequency"] <= 2.0 * frequency]
+    return max(near, key=lambda m: m["amplitude"]) if near else None
+
+
+def _response(case, flow, scheme, v, n_per_period, periods) -> dict:
+    from benchsuite.analysis import growth_rate
+    from benchsuite.simulate import simulate
+
+    t0 = time.perf_counter()
+    r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods)
+    ident = r.identify()
+    whole = growth_rate(r.t, r.q)
+    modes = [dict(growth_rate=float(m.growth_rate), frequency=float(m.frequency), amplitude=float(m.amplitude))
+             for m in whole.modes]
+    return dict(vstar=float(v), status=r.status, reason=r.reason, growth_rate=float(ident.growth_rate),
+                frequency=float(ident.frequency), modes=modes, branch=flutter_branch(modes, case.flutter_frequency),
+                steps=len(r.t) - 1, fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
+                wall_time_s=time.perf_counter() - t0, mesh=flow.settings["mesh"], t=[float(x) for x in r.t],
+                q=[[float(x) for x in row] for row in r.q.T])
+
+
+def _estimate(runs: list[dict]) -> tuple[float, float] | None:
+    """V* where the flutter branch's growth rate crosses zero between neighbouring runs, and the
+    branch's frequency there, both interpolated linearly (``None`` without a bracket)."""
+    pts = sorted((r["vstar"], r["branch"]["growth_rate"], r["branch"]["frequency"]) for r in runs if r["branch"])
+    for (v0, g0, w0), (v1, g1, w1) in zip(pts, pts[1:]):
+        if g0 < 0.0 <= g1:
+            s = -g0 / (g1 - g0)
+            return v0 + s * (v1 - v0), w0 + s * (w1 - w0)
+    return None
+
+
+def run(ctx: StudyContext) -> dict:
+    """The responses figure, its table and summary."""
+    from benchsuite.simulate import make_solver, resolve_case
+    from benchsuite.structure import structure_from_case
+    from benchsuite_plugins.flow.euler3d.scaling import WingScaling
+
+    o = ctx.options
+    case = resolve_case(o["case"])
+    scheme, n_per_period, periods = o["scheme"], int(o["n_per_period"]), float(o["periods"])
+    flows: list = []
+
+    def response(v: float) -> dict:
+        if not flows:
+            flows.append(make_solver(case, "euler3d"))
+        return _response(case, flows[0], scheme, v, n_per_period, periods)
+
+    runs = []
+    for v in _floats(o["vstars"]):
+        rec = ctx.unit("response-3d", response_unit_config(case, scheme, v, n_per_period, periods),
+                       lambda v=v: response(v))
+        runs.append(rec)
+        ctx.progress(f"V* = {v:g}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
+                     f"{' (stored)' if rec['reused'] else ''}")
+    runs.sort(key=lambda r: r["vstar"])
+    est = _estimate(runs)
+    _figure(ctx, case, runs, scheme, n_per_period)
+    published = {round(p["mach"], 3): p for p in case.published.get("flutter_points", [])}.get(round(case.mach, 3))
+    scaling = WingScaling.from_structure(structure_from_case(case),
+                                         case.solver_settings.get("euler3d", {}).get("density_basis", "equivalent"))
+    md = [*ctx.header(f"{case.name} on `euler3d`: responses below, near and above flutter"),
+          f"- Case: M {case.mach:g}, mu {case.structure['mu']:g}; scheme {scheme}, N = {n_per_period} steps a "
+          f"reference flutter period (omega_f / omega_alpha = {case.flutter_frequency:g}), {periods:g} periods; "
+          f"mesh {runs[0]['mesh'] if runs else '?'}; each run a unit under `units/response-3d/`", "",
+          "Growth rates and frequencies per unit structural time tau = omega_alpha t. *Framework*: the "
+          "fastest-growing significant mode of the run's last half, every coordinate scaled by its RMS (what the "
+          "flutter search sees). *Flutter branch*: of the whole run's modes, the one of largest amplitude within "
+          "0.5-2 times the reference flutter frequency.", "",
+          "| V* | status | framework growth | framework omega | branch growth | branch omega | steps | fluid solves "
+          "| pseudo-iterations | wall time (s) |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        b = r["branch"] or {}
+        md.append(f"| {r['vstar']:.4g} | {r['status']} | {r['growth_rate']:+.3e} | {r['frequency']:.4f} | "
+                  f"{b.get('growth_rate', math.nan):+.3e} | {b.get('frequency', math.nan):.4f} | {r['steps']} | "
+                  f"{r['fluid_solves']} | {r['pseudo_iterations']} | {r['wall_time_s']:.0f} |")
+    md.append("")
+    if est:
+        dim = scaling.dimensional_flutter(est[0], est[1], float(case.structure["mu"]))
+        md.append(f"Estimate from the responses (linear between the bracketing runs, not a flutter search): "
+                  f"V*_f = {est[0]:.4f}, omega_f / omega_alpha = {est[1]:.4f}; U_f = {dim['speed_m_s']:.1f} m/s, "
+                  f"f_f = {dim['frequency_hz']:.2f} Hz.")
+    else:
+        md.append("No two runs' flutter branches bracket zero growth: no flutter speed is estimated.")
+    if published:
+        md.append(f"The experiment (Yates 1987) at this Mach number: V*_f = {published['flutter_speed_index']}, "
+                  f"omega_f / omega_alpha = {published['frequency_ratio']}; the paper's Euler solver: 0.398 and 0.3912.")
+    md.append("")
+    ctx.write_text("responses.md", "\n".join(md))
+    keep = ("vstar", "status", "reason", "growth_rate", "frequency", "branch", "modes", "steps", "fluid_solves",
+            "pseudo_iterations", "wall_time_s", "mesh")
+    summary = dict(case=case.name, solver="euler3d", scheme=scheme, n_per_period=n_per_period, periods=periods,
+                   command=ctx.command, commit=ctx.commit, runs=[{k: r[k] for k in keep} for r in runs],
+                   estimate=None if est is None else dict(vstar=est[0], frequency=est[1]))
+    ctx.write_text("responses.json", json.dumps(summary, indent=1))
+    return {k: v for k, v in summary.items() if k != "runs"}
+
+
+def _figure(ctx, case, runs, scheme, n_per_period) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
+    T = 2.0 * math.pi / case.flutter_frequency
+    for r in runs:
+        t = np.asarray(r["t"]) / T
+        b = r["branch"]
+        label = (f"V* = {r['vstar']:.4g}: " + (f"branch growth {b['growth_rate']:+.2e}, omega {b['frequency']:.3f}"
+                                               if b else "no flutter branch"))
+        for i, ax in enumerate(axes):
+            ax.plot(t, r["q"][i], lw=0.9, label=label if i == 0 else None)
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(f"q{i + 1}")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t / T_f (reference flutter periods)")
+    mesh = runs[0]["mesh"] if runs else "?"
+    ctx.save_figure(fig, FIGURE, f"{case.name}: euler3d ({mesh} mesh), {scheme}, N = {n_per_period}, M = {case.mach:g}",
+                    dpi=110)
+
+
+STUDY = Study(
+    name="euler3d-responses", description="the wing's generalised coordinates on euler3d below, near and above flutter",
+    run=run, out="agard445.6/euler3d", solver="euler3d", cost="about 20 min a V* on the coarse mesh",
+    options={"case": Setting("agard445.6", "case name or TOML path (the report folder stays the study's)"),
+             "vstars": Setting("0.30,0.37,0.45", "comma-separated flutter speed indices"),
+             "scheme": Setting("hlm4", "coupling scheme"),
+             "n_per_period": Setting(50, "steps per reference flutter period"),
+             "periods": Setting(8.0, "reference flutter periods a run")})
