@@ -21,6 +21,11 @@ TARGETS: dict[str, tuple[float, str]] = {
     # iterations from its predictor's flow, and converges in fewer cycles (measured 1.17x on the coarse
     # Isogai mesh at N = 40, at 3ef0c34); the target says the cheaper, with 5 % for the machine's noise
     "euler2d.ialm4_step_over_hlm4_step": (1.05, "Zhang, Jiang & Ye (2007), Table 2: one fluid solve a step against two"),
+    # issue 16: the 3D residual on one thread at least 10x numpy, and 15 M cell residuals a second
+    "euler3d.residual_vs_numpy": (10.0, "issue 16: the 3D Taichi residual >= 10x the numpy residual"),
+    "euler3d.mcells_per_s_one_thread": (15.0, "issue 16: the 3D residual >= 15 M cells/s on one thread"),
+    # issue 16: the pseudo-time iteration of the coarse wing on two threads against one, as euler2d's
+    "euler3d.two_threads_of_ceiling": (0.9, "issue 16: two threads >= 90 % of the plain Taichi loop's ratio"),
 }
 
 

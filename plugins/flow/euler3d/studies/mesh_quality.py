@@ -79,7 +79,7 @@ def run(ctx: StudyContext) -> dict:
           "aspect ratio that of the longest mean edge to the shortest; the volume ratios compare a cell with its "
           "neighbour in `i`, `j` and `k`; the wall spacing is the wall cells' mean `j` edge; the far field the "
           "smallest distance from the wall to the outer faces. Memory: the node coordinates alone; the solver's "
-          "fields add 113 doubles a cell (0.9 kB, counted from the kernels' fields), so about 6.2 GB on the fine "
+          "fields add 917 bytes a cell (summed over the kernels' fields by the benchmark tests/benchmarks/test_euler3d_bench.py), so about 6.2 GB on the fine "
           "level, and each checkpoint of a predictor-corrector scheme 47 doubles a cell more.", "",
           "| level | cells | wall spacing (mean, min) | min volume | max skewness (deg): all, section, wall | "
           "max aspect ratio | max volume ratio i, j, k | far field | coordinates | built in |",
