@@ -161,3 +161,29 @@ def test_reference_area_is_the_planform_s():
     from benchsuite_plugins.flow.euler3d.solver import _planform_area
 
     assert _planform_area(make_mesh("coarse")) == pytest.approx(0.762 * (0.5587 + 0.3686) / 2 / 0.5587**2, rel=1e-12)
+
+
+def _torsion_history(sol, case, n=N_PER_PERIOD, periods=0.5):
+    """Each step's forces under the prescribed torsion of :func:`_harmonic_forces`."""
+    run = _setup(case, n=n)
+    sol.start(run)
+    w = case.flutter_frequency
+    return np.array([sol.advance(np.array([0.0, 0.02 * (1.0 - math.cos(w * m * run.dt)), 0.0, 0.0]), np.zeros(4))
+                     for m in range(1, int(round(periods * n)) + 1)])
+
+
+@pytest.mark.slow
+def test_default_pseudo_tolerance_keeps_the_forces_time_accurate(registry, case):
+    """An unconverged dual-time step lags the motion, so ``pseudo_tol`` is a time-accuracy setting
+    (euler2d's notes): over half a period of prescribed torsion at the main job's N = 50 on the
+    small grid, the default 1e-2 against a converged 1e-5 moves each generalised force by less
+    than 0.5 % of its range, and ten times tighter (1e-3) by less than 0.1 % (measured at
+    cfb654f+: 0.19 % and 0.042 %)."""
+    ref = _torsion_history(_solver(registry, case, pseudo_tol=1e-5, pseudo_max_iter=3000), case)
+    span = np.ptp(ref, axis=0)
+    err = {}
+    for tol in (1e-2, 1e-3):
+        F = _torsion_history(_solver(registry, case, pseudo_tol=tol), case)
+        err[tol] = (np.abs(F - ref).max(axis=0) / span).max()
+    print("largest force error over its range:", err)
+    assert err[1e-2] < 5e-3 and err[1e-3] < 1e-3 and err[1e-3] < err[1e-2]
