@@ -51,6 +51,7 @@ def growth_rate(
     tol: float = 1e-6,
     noise_factor: float = 8.0,
     max_samples: int | None = 400,
+    weights: ArrayLike | None = None,
 ) -> Identification:
     """Growth rate and frequency of the fastest-growing significant oscillatory mode of a response.
 
@@ -75,6 +76,13 @@ def growth_rate(
         count (notes).
     n_modes, tol, noise_factor, max_samples
         Passed to :func:`matrix_pencil`.
+    weights : array_like, optional
+        One factor per channel that puts the channels in one norm: each channel is multiplied by its
+        weight instead of divided by its RMS.  For a modal structure the square roots of the generalised
+        stiffnesses (the response in the structure's strain energy,
+        :attr:`~benchsuite.simulate.Response.channel_weights`): a mode that moves the wing by a
+        thousandth of the flutter mode then weighs as little as it is, where the RMS scaling would let
+        round-off of a nearly still coordinate pass as a significant mode.
 
     Returns
     -------
@@ -110,10 +118,16 @@ def growth_rate(
         start = int(np.searchsorted(t, t[-1] - last_periods * period - 0.5 * dt))
         start = max(0, min(start, t.size - 16))
         t, Yt = t[start:], Yt[:, start:]
-    scale = np.sqrt(np.mean(np.abs(Yt - Yt.mean(axis=1, keepdims=True)) ** 2, axis=1))
-    rms = np.sqrt(np.mean(np.abs(Yt) ** 2, axis=1))
-    scale = np.where(scale > 1e-12 * rms, scale, rms)
-    scale[scale == 0] = 1.0
+    if weights is not None:
+        w = np.asarray(weights, dtype=float).ravel()
+        if w.shape != (Yt.shape[0],) or not np.all(w > 0):
+            raise ValueError(f"growth_rate: {Yt.shape[0]} positive channel weights expected, got {w.tolist()}")
+        scale = 1.0 / w
+    else:
+        scale = np.sqrt(np.mean(np.abs(Yt - Yt.mean(axis=1, keepdims=True)) ** 2, axis=1))
+        rms = np.sqrt(np.mean(np.abs(Yt) ** 2, axis=1))
+        scale = np.where(scale > 1e-12 * rms, scale, rms)
+        scale[scale == 0] = 1.0
     modes = _matrix_pencil(float(t[0]), dt, Yt / scale[:, None], n_modes, tol, None, noise_factor,
                            max_samples, 8.0, 1.0 / 3.0)
     T = t[-1] - t[0]

@@ -135,6 +135,9 @@ class Response:
     fluid_wall_time_s: float = 0.0
     dof_names: tuple = ()
     extra: dict = field(default_factory=dict)
+    #: the identification's channel weights (:func:`benchsuite.analysis.growth_rate`): for a modal
+    #: structure the square roots of its generalised stiffnesses, else ``None`` (each coordinate by its RMS)
+    channel_weights: tuple | None = None
 
     @property
     def period(self) -> float:
@@ -147,7 +150,8 @@ class Response:
         span = self.t[-1] - self.t[0]
         if last_periods is None:
             last_periods = max(min(0.5 * span / self.period, 10.0), 1.0)
-        return growth_rate(self.t, self.q, last_periods=last_periods, period=self.period)
+        return growth_rate(self.t, self.q, last_periods=last_periods, period=self.period,
+                           weights=self.channel_weights)
 
     def to_frame(self):
         import pandas as pd
@@ -279,5 +283,14 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         dt=dt, periods=periods, t=t[sl], q=E[sl, :n], qdot=E[sl, n:], F=F[sl], status=status, reason=reason,
         fluid_solves=c1[0] - c0[0], startup_fluid_solves=sch.startup_fluid_solves,
         pseudo_iterations=c1[1] - c0[1], wall_time_s=wall, fluid_wall_time_s=c1[2] - c0[2],
-        dof_names=structure.dof_names,
+        dof_names=structure.dof_names, channel_weights=channel_weights(structure),
     )
+
+
+def channel_weights(structure: Structure) -> tuple | None:
+    """How a response's coordinates are weighed in its identification: a modal structure's by the
+    square roots of its generalised stiffnesses (one norm, the strain energy), any other's ``None``
+    (each by its RMS: a section's plunge and pitch have different units)."""
+    if structure.kind != "modal":
+        return None
+    return tuple(float(np.sqrt(k)) for k in np.diag(structure.K))

@@ -202,6 +202,32 @@ def test_channels_are_normalised_so_a_mode_in_a_small_channel_counts():
     assert raw[1].amplitude < 1e-3 * raw[0].amplitude
 
 
+def test_channel_weights_put_the_channels_in_one_norm():
+    """The counterpart for a modal structure, whose coordinates share one norm: a near-neutral
+    wobble at round-off level in a coordinate that hardly moves (1e-6 of the flutter mode) counts
+    when each coordinate is scaled by its RMS, and not when the channels are weighed alike (the
+    weights: the square roots of the generalised stiffnesses, here 1 and 2)."""
+    t = np.arange(0.0, 150.0, 0.1)
+    q1 = np.exp(-0.004 * t) * np.cos(0.4 * t)
+    q3 = 1e-6 * (np.exp(-0.03 * t) * np.cos(1.3 * t) + 2e-3 * np.exp(1e-4 * t) * np.cos(2.0 * t))
+    y = np.column_stack([q1, q3])
+    assert growth_rate(t, y).frequency == pytest.approx(2.0, abs=1e-3)          # the wobble, by RMS
+    ident = growth_rate(t, y, weights=[1.0, 2.0])
+    assert_mode(Mode(ident.growth_rate, ident.frequency, 1, 0), -0.004, 0.4)
+    with pytest.raises(ValueError, match="positive channel weights"):
+        growth_rate(t, y, weights=[1.0, 0.0])
+
+
+def test_modal_responses_carry_the_stiffness_weights_and_sections_none():
+    from benchsuite.simulate import channel_weights
+    from benchsuite.structure import modal_structure, typical_section
+
+    st_ = modal_structure([2.0, 1.0], generalized_stiffnesses=[8.0, 9.0], mu=10.0, omega_ref=1.0)
+    # K = diag(k_i / (m_1 omega_ref^2)) = diag(4, 4.5)
+    assert channel_weights(st_) == pytest.approx((2.0, math.sqrt(4.5)))
+    assert channel_weights(typical_section(a=-0.5, x_alpha=0.25, r_alpha2=0.5, omega_ratio=0.5, mu=20)) is None
+
+
 @settings(max_examples=20, deadline=None, derandomize=True)
 @given(log_c1=st.floats(-6, 6), log_c2=st.floats(-6, 6))
 def test_growth_rate_is_invariant_to_channel_units(log_c1, log_c2):

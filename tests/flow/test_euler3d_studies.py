@@ -24,3 +24,36 @@ def test_flutter_estimate_interpolates_the_branch_s_zero_growth():
     v, w = _estimate(runs)
     assert v == pytest.approx(0.37 + 0.08 * 1 / 3) and w == pytest.approx(0.41 - 0.03 / 3)
     assert _estimate(runs[1:]) is None
+
+
+def test_a_stored_run_is_identified_at_report_time(registry):
+    """The report identifies stored histories: a decaying branch at the case's flutter frequency
+    beside a faster, smaller second mode is the branch, its growth rate and frequency recovered."""
+    import numpy as np
+
+    from benchsuite.simulate import channel_weights
+    from benchsuite.structure import structure_from_case
+    from benchsuite_plugins.flow.euler3d.studies.responses import identify
+
+    case = registry.case("agard445.6")
+    t = np.arange(401) * (2 * np.pi / case.flutter_frequency / 50)
+    q1 = 0.01 * np.exp(-0.004 * t) * np.cos(0.41 * t)
+    q2 = 0.003 * np.exp(-0.004 * t) * np.cos(0.41 * t + 0.5) + 1e-4 * np.exp(-0.03 * t) * np.cos(1.35 * t)
+    rec = dict(t=list(t), q=[list(q1), list(q2), list(1e-6 * q1), list(0 * q1 + 1e-9 * np.cos(2.5 * t))])
+    out = identify(rec, case, channel_weights(structure_from_case(case)))
+    assert out["branch"]["frequency"] == pytest.approx(0.41, rel=1e-6)
+    assert out["branch"]["growth_rate"] == pytest.approx(-0.004, abs=1e-7)
+    assert out["frequency"] == pytest.approx(0.41, rel=1e-6)
+
+
+def test_lifting_surface_slope_of_the_planform():
+    """The study's reference from the planform (DATCOM), against the same formula evaluated by hand
+    for AGARD 445.6 at M 0.5: A = 3.287, tan L_c/2 = 0.9376, 3.107 per radian."""
+    from benchsuite.errors import SettingsError
+    from benchsuite_plugins.flow.euler3d.geometry import AGARD_445_6
+    from benchsuite_plugins.flow.euler3d.studies.lift import lifting_surface_slope
+
+    assert lifting_surface_slope(AGARD_445_6, 0.5) == pytest.approx(3.1068, abs=5e-4)
+    assert lifting_surface_slope(AGARD_445_6, 0.0) < lifting_surface_slope(AGARD_445_6, 0.5)
+    with pytest.raises(SettingsError):
+        lifting_surface_slope(AGARD_445_6, 1.1)

@@ -212,9 +212,11 @@ class Euler3D(DualTimeSolver):
         k.primitives(0, 0.0)
 
     def step_seconds(self) -> float | None:
-        """An estimate, not a measurement: 4 s a physical step on the coarse mesh (about 60
-        five-stage iterations of 0.07 s on this 2-core machine), the finer levels scaled by cells."""
-        return 4.0 * {"coarse": 1.0, "medium": 8.0, "fine": 64.0}[self.settings["mesh"]]
+        """2.64 s a fluid solve on the coarse mesh: the main job's mean (``benchsuite run --case
+        agard445.6 --scheme hlm4``: 424 solves, 55 five-stage iterations each at CFL 3.5, 1121 s on two
+        threads of this 2-core Xeon guest with a 2-worker sweep beside it, at eed5b18); the finer
+        levels scaled by their cells (8x, 64x): an estimate, their iterations a step differ."""
+        return 2.64 * {"coarse": 1.0, "medium": 8.0, "fine": 64.0}[self.settings["mesh"]]
 
     def describe(self) -> str:
         s = self.settings

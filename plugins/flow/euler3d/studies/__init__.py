@@ -3,6 +3,8 @@ validate`` lists and runs them; their units are stored beside their reports):
 
 ``euler3d-mesh`` (:mod:`.mesh_quality`)
     The quality of the generated O-H grids, where the extremes lie, and a figure.
+``euler3d-lift`` (:mod:`.lift`)
+    The steady lift slope on the grid levels, beside lifting-surface theory.
 ``euler3d-responses`` (:mod:`.responses`)
     The wing's four generalised coordinates below, near and above flutter (the paper's Fig. 9).
 """
@@ -10,11 +12,11 @@ validate`` lists and runs them; their units are stored beside their reports):
 from __future__ import annotations
 
 from benchsuite.hookspecs import hookimpl
-from benchsuite_plugins.flow.euler3d.studies import mesh_quality, responses
+from benchsuite_plugins.flow.euler3d.studies import lift, mesh_quality, responses
 
 __all__ = ["benchsuite_studies"]
 
 
 @hookimpl
 def benchsuite_studies():
-    return [mesh_quality.STUDY, responses.STUDY]
+    return [mesh_quality.STUDY, lift.STUDY, responses.STUDY]

@@ -1,16 +1,19 @@
 """The ``euler3d-responses`` study: the wing's four generalised coordinates below, near and above flutter.
 
 One coupled simulation (:func:`benchsuite.simulate.simulate`) per flutter speed index, each a stored
-unit (kind ``response-3d``: the identification, the run's cost and its four modal histories, a few
-hundred samples each), so that processes started with one ``vstars`` each fill the same store and a
+unit (kind ``response-3d``: the run's status, its cost and its four modal histories, a few hundred
+samples each), so that processes started with one ``vstars`` each fill the same store and a
 last call with all of them only draws.  Writes ``responses.png`` (the paper's Fig. 9: q1-q4 against
 time, the identified growth rate and frequency on each panel's legend), ``responses.md`` and
 ``responses.json``.
 
-Two identifications are reported for each run: the framework's (:meth:`Response.identify`, the
-fastest-growing significant mode over the run's last half, every channel scaled by its RMS, as the
-flutter search sees it) and the flutter branch's: the mode of the whole run's matrix pencil with the
-largest amplitude among those within 0.5-2 times the case's reference flutter frequency.  Where two
+Two identifications are made for each run when the report is written, from its stored histories
+(so that the analysis may change without a run being redone), every coordinate weighed by the
+square root of its generalised stiffness (:func:`benchsuite.simulate.channel_weights`): the
+framework's (:meth:`Response.identify`, the fastest-growing significant mode over the run's last
+half, as the flutter search sees it) and the flutter branch's: the mode of the whole run's matrix
+pencil with the largest amplitude among those within 0.5-2 times the case's reference flutter
+frequency.  Where two
 runs' branches bracket zero growth, the report interpolates a flutter speed index between them
 linearly: an estimate from the responses, not the flutter search of ``benchsuite flutter``.
 """
@@ -27,7 +30,7 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext
 
-__all__ = ["STUDY", "flutter_branch", "response_unit_config", "run"]
+__all__ = ["STUDY", "flutter_branch", "identify", "response_unit_config", "run"]
 
 FIGURE = "responses.png"
 VERSION = "euler3d-response-1"
@@ -63,20 +66,32 @@ def flutter_branch(modes: list[dict], frequency: float) -> dict | None:
 
 
 def _response(case, flow, scheme, v, n_per_period, periods) -> dict:
-    from benchsuite.analysis import growth_rate
+    """One run: its status, cost and four modal histories (the identification is the report's)."""
     from benchsuite.simulate import simulate
 
     t0 = time.perf_counter()
     r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods)
-    ident = r.identify()
-    whole = growth_rate(r.t, r.q)
-    modes = [dict(growth_rate=float(m.growth_rate), frequency=float(m.frequency), amplitude=float(m.amplitude))
-             for m in whole.modes]
-    return dict(vstar=float(v), status=r.status, reason=r.reason, growth_rate=float(ident.growth_rate),
-                frequency=float(ident.frequency), modes=modes, branch=flutter_branch(modes, case.flutter_frequency),
-                steps=len(r.t) - 1, fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
+    return dict(vstar=float(v), status=r.status, reason=r.reason, steps=len(r.t) - 1,
+                fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
                 wall_time_s=time.perf_counter() - t0, mesh=flow.settings["mesh"], t=[float(x) for x in r.t],
                 q=[[float(x) for x in row] for row in r.q.T])
+
+
+def identify(rec: dict, case, weights) -> dict:
+    """The two identifications of a stored run (module notes): the framework's over the last half
+    (at most 10 reference periods, as :meth:`~benchsuite.simulate.Response.identify`) and the whole
+    run's modes with the flutter branch among them, every coordinate weighed by ``weights``."""
+    from benchsuite.analysis import growth_rate
+
+    t, q = np.asarray(rec["t"]), np.asarray(rec["q"]).T
+    T = 2.0 * math.pi / case.flutter_frequency
+    last = max(min(0.5 * (t[-1] - t[0]) / T, 10.0), 1.0)
+    framework = growth_rate(t, q, last_periods=last, period=T, weights=weights)
+    whole = growth_rate(t, q, weights=weights)
+    modes = [dict(growth_rate=float(m.growth_rate), frequency=float(m.frequency), amplitude=float(m.amplitude))
+             for m in whole.modes]
+    return dict(growth_rate=float(framework.growth_rate), frequency=float(framework.frequency), modes=modes,
+                branch=flutter_branch(modes, case.flutter_frequency))
 
 
 def _estimate(runs: list[dict]) -> tuple[float, float] | None:
@@ -92,7 +107,7 @@ def _estimate(runs: list[dict]) -> tuple[float, float] | None:
 
 def run(ctx: StudyContext) -> dict:
     """The responses figure, its table and summary."""
-    from benchsuite.simulate import make_solver, resolve_case
+    from benchsuite.simulate import channel_weights, make_solver, resolve_case
     from benchsuite.structure import structure_from_case
     from benchsuite_plugins.flow.euler3d.scaling import WingScaling
 
@@ -114,6 +129,8 @@ def run(ctx: StudyContext) -> dict:
         ctx.progress(f"V* = {v:g}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
                      f"{' (stored)' if rec['reused'] else ''}")
     runs.sort(key=lambda r: r["vstar"])
+    weights = channel_weights(structure_from_case(case))
+    runs = [dict(r, **identify(r, case, weights)) for r in runs]
     est = _estimate(runs)
     _figure(ctx, case, runs, scheme, n_per_period)
     published = {round(p["mach"], 3): p for p in case.published.get("flutter_points", [])}.get(round(case.mach, 3))
@@ -123,10 +140,11 @@ def run(ctx: StudyContext) -> dict:
           f"- Case: M {case.mach:g}, mu {case.structure['mu']:g}; scheme {scheme}, N = {n_per_period} steps a "
           f"reference flutter period (omega_f / omega_alpha = {case.flutter_frequency:g}), {periods:g} periods; "
           f"mesh {runs[0]['mesh'] if runs else '?'}; each run a unit under `units/response-3d/`", "",
-          "Growth rates and frequencies per unit structural time tau = omega_alpha t. *Framework*: the "
-          "fastest-growing significant mode of the run's last half, every coordinate scaled by its RMS (what the "
-          "flutter search sees). *Flutter branch*: of the whole run's modes, the one of largest amplitude within "
-          "0.5-2 times the reference flutter frequency.", "",
+          "Growth rates and frequencies per unit structural time tau = omega_alpha t, identified from the stored "
+          "histories by the matrix pencil with each coordinate weighed by the square root of its generalised "
+          "stiffness (the strain energy's norm). *Framework*: the fastest-growing significant mode of the run's "
+          "last half (what the flutter search sees). *Flutter branch*: of the whole run's modes, the one of "
+          "largest amplitude within 0.5-2 times the reference flutter frequency.", "",
           "| V* | status | framework growth | framework omega | branch growth | branch omega | steps | fluid solves "
           "| pseudo-iterations | wall time (s) |",
           "|---|---|---|---|---|---|---|---|---|---|"]
