@@ -8,13 +8,15 @@ import pytest
 from benchsuite_plugins.flow.euler3d.studies.responses import _estimate, flutter_branch
 
 
-def test_flutter_branch_is_the_largest_mode_near_the_reference_frequency():
+def test_flutter_branch_is_the_largest_envelope_near_the_reference_frequency():
     modes = [dict(growth_rate=5e-5, frequency=2.04, amplitude=0.003),      # noise far above
              dict(growth_rate=-0.0038, frequency=0.406, amplitude=3.0),    # the flutter branch
              dict(growth_rate=-0.03, frequency=1.35, amplitude=1.6),       # outside 0.5-2 x 0.4225
              dict(growth_rate=0.01, frequency=0.30, amplitude=0.01)]
-    assert flutter_branch(modes, 0.4225)["frequency"] == 0.406
-    assert flutter_branch(modes[:1], 0.4225) is None
+    assert flutter_branch(modes, 0.4225, 10.0)["frequency"] == 0.406
+    assert flutter_branch(modes[:1], 0.4225, 10.0) is None
+    # over a long window the small growing mode's envelope, 0.01 e^(0.01 x 600) = 4.0, is the largest
+    assert flutter_branch(modes, 0.4225, 600.0)["frequency"] == 0.30
 
 
 def test_flutter_estimate_interpolates_the_branch_s_zero_growth():

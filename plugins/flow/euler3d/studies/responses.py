@@ -12,8 +12,8 @@ Two identifications are made for each run when the report is written, from its s
 square root of its generalised stiffness (:func:`benchsuite.simulate.channel_weights`): the
 framework's (:meth:`Response.identify`, the fastest-growing significant mode over the run's last
 half, as the flutter search sees it) and the flutter branch's: the mode of the whole run's matrix
-pencil with the largest amplitude among those within 0.5-2 times the case's reference flutter
-frequency.  Where two
+pencil with the largest envelope over the run among those within 0.5-2 times the case's reference
+flutter frequency.  Where two
 runs' branches bracket zero growth, the report interpolates a flutter speed index between them
 linearly: an estimate from the responses, not the flutter search of ``benchsuite flutter``.
 """
@@ -59,10 +59,13 @@ def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, per
                 settings=settings, version=f"{SCHEME_VERSION}/{VERSION}")
 
 
-def flutter_branch(modes: list[dict], frequency: float) -> dict | None:
-    """The mode of largest amplitude within 0.5-2 times ``frequency`` (``None`` if there is none)."""
+def flutter_branch(modes: list[dict], frequency: float, span: float) -> dict | None:
+    """The mode of largest envelope over a window of length ``span``, ``a max(1, e^(sigma span))``
+    (:func:`benchsuite.analysis.growth_rate`'s measure: a growing mode counts by its end), within
+    0.5-2 times ``frequency`` (``None`` if there is none)."""
     near = [m for m in modes if 0.5 * frequency <= m["frequency"] <= 2.0 * frequency]
-    return max(near, key=lambda m: m["amplitude"]) if near else None
+    envelope = lambda m: m["amplitude"] * math.exp(max(0.0, min(m["growth_rate"] * span, 700.0)))  # noqa: E731
+    return max(near, key=envelope) if near else None
 
 
 def _response(case, flow, scheme, v, n_per_period, periods) -> dict:
@@ -91,7 +94,7 @@ def identify(rec: dict, case, weights) -> dict:
     modes = [dict(growth_rate=float(m.growth_rate), frequency=float(m.frequency), amplitude=float(m.amplitude))
              for m in whole.modes]
     return dict(growth_rate=float(framework.growth_rate), frequency=float(framework.frequency), modes=modes,
-                branch=flutter_branch(modes, case.flutter_frequency))
+                branch=flutter_branch(modes, case.flutter_frequency, float(t[-1] - t[0])))
 
 
 def _estimate(runs: list[dict]) -> tuple[float, float] | None:
@@ -143,8 +146,10 @@ def run(ctx: StudyContext) -> dict:
           "Growth rates and frequencies per unit structural time tau = omega_alpha t, identified from the stored "
           "histories by the matrix pencil with each coordinate weighed by the square root of its generalised "
           "stiffness (the strain energy's norm). *Framework*: the fastest-growing significant mode of the run's "
-          "last half (what the flutter search sees). *Flutter branch*: of the whole run's modes, the one of "
-          "largest amplitude within 0.5-2 times the reference flutter frequency.", "",
+          "last half (what the flutter search sees; for a run that diverged that half ends in the breakdown, and small "
+          "fits of its last steps can pass for the fastest mode). *Flutter branch*: of the whole run's modes, the one "
+          "of largest envelope over the run, a max(1, e^(sigma T)), within 0.5-2 times the reference flutter "
+          "frequency.", "",
           "| V* | status | framework growth | framework omega | branch growth | branch omega | steps | fluid solves "
           "| pseudo-iterations | wall time (s) |",
           "|---|---|---|---|---|---|---|---|---|---|"]
