@@ -159,6 +159,10 @@ def run(ctx: StudyContext) -> dict:
                   f"{b.get('growth_rate', math.nan):+.3e} | {b.get('frequency', math.nan):.4f} | {r['steps']} | "
                   f"{r['fluid_solves']} | {r['pseudo_iterations']} | {r['wall_time_s']:.0f} |")
     md.append("")
+    md += [f"V* = {r['vstar']:.4g} stopped early: {r['reason']} (a response above flutter grows until the "
+           f"harness or the flow stops it; its history up to there is the result)." for r in runs if r["status"] != "ok"]
+    if any(r["status"] != "ok" for r in runs):
+        md.append("")
     if est:
         dim = scaling.dimensional_flutter(est[0], est[1], float(case.structure["mu"]))
         md.append(f"Estimate from the responses (linear between the bracketing runs, not a flutter search): "
