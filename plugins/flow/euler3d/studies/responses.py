@@ -213,7 +213,7 @@ STUDY = Study(
     name="euler3d-responses", description="the wing's generalised coordinates on euler3d below, near and above flutter",
     run=run, out="agard445.6/euler3d", solver="euler3d", cost="about 20 min a V* on the coarse mesh",
     options={"case": Setting("agard445.6", "case name or TOML path (the report folder stays the study's)"),
-             "vstars": Setting("0.30,0.37,0.45", "comma-separated flutter speed indices"),
+             "vstars": Setting("0.30,0.37,0.40,0.45", "comma-separated flutter speed indices"),
              "scheme": Setting("hlm4", "coupling scheme"),
              "n_per_period": Setting(50, "steps per reference flutter period"),
              "periods": Setting(8.0, "reference flutter periods a run")})
