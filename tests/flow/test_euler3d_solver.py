@@ -187,3 +187,14 @@ def test_default_pseudo_tolerance_keeps_the_forces_time_accurate(registry, case)
         err[tol] = (np.abs(F - ref).max(axis=0) / span).max()
     print("largest force error over its range:", err)
     assert err[1e-2] < 5e-3 and err[1e-3] < 1e-3 and err[1e-3] < err[1e-2]
+
+
+def test_a_supersonic_free_stream_converges_with_lift_below_ackeret_s(registry, case):
+    """The experiment has points up to M 1.14 and the solver must run to M 1.2: at M 1.2 and 1 deg
+    the steady state converges, and the wing's lift is positive and below the two-dimensional
+    supersonic thin-aerofoil value 4 alpha / sqrt(M^2 - 1) (Ackeret), which a finite swept wing
+    with subsonic leading edges does not reach (measured on the small grid: 0.072 against 0.105)."""
+    sol = _solver(registry, case, mach=1.2, alpha0=1.0, steady_cache=False)
+    ackeret = 4.0 * math.radians(1.0) / math.sqrt(1.2**2 - 1.0)
+    assert sol.steady_info["residual_drop"] <= sol.settings["steady_drop"]
+    assert 0.3 * ackeret < sol.steady_info["cl"] < ackeret
