@@ -33,16 +33,23 @@ __all__ = [
     "RunSetup",
     "Setting",
     "SettingsError",
+    "resolve_settings",
+    "stored_settings",
 ]
 
 
 @dataclass(frozen=True)
 class Setting:
-    """One declared, typed setting of a plugin (a flow solver's ``time_order``, say)."""
+    """One declared, typed setting of a plugin (a flow solver's ``time_order``, say).
+
+    ``keyed_at_default=False`` marks a setting added after results were stored whose default
+    reproduces the earlier code's numerics bit for bit: stored configurations leave it out while it
+    is at its default (:func:`stored_settings`), so the units stored before it keep their keys."""
 
     default: Any
     doc: str = ""
     choices: tuple | None = None
+    keyed_at_default: bool = True
 
     def coerce(self, key: str, value: Any) -> Any:
         """Turn ``value`` (possibly a string from ``--set``) into the type of the default."""
@@ -77,6 +84,13 @@ def resolve_settings(owner: str, declared: dict[str, Setting], given: dict[str, 
     for k, v in given.items():
         out[k] = declared[k].coerce(k, v)
     return out
+
+
+def stored_settings(declared: dict[str, Setting], settings: dict[str, Any]) -> dict[str, Any]:
+    """``settings`` as a stored configuration (and so a store key) holds them: without those declared
+    ``keyed_at_default=False`` that are at their default."""
+    return {k: v for k, v in settings.items()
+            if k not in declared or declared[k].keyed_at_default or v != declared[k].default}
 
 
 @dataclass

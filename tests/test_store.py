@@ -91,3 +91,19 @@ def test_manifest_roundtrip(tmp_path):
     store.manifest_path("c", "s").write_text("{")
     with pytest.raises(CorruptResult):
         store.load_manifest("c", "s")
+
+
+def test_a_setting_added_after_stored_units_keeps_their_keys_at_its_default():
+    """``Setting(keyed_at_default=False)``: at its default the setting is left out of the stored
+    configuration (so the key of a unit stored before it existed is unchanged); set to anything else,
+    it is in, and the key changes."""
+    from benchsuite.api import Setting, stored_settings
+    from benchsuite.store import config_key
+
+    before = {"cfl": Setting(3.5)}
+    after = {**before, "multigrid": Setting(1, keyed_at_default=False), "mesh": Setting("coarse")}
+    old = {"cfl": 3.5, "mesh": "coarse"}
+    assert stored_settings(after, {**old, "multigrid": 1}) == old
+    assert config_key({"settings": stored_settings(after, {**old, "multigrid": 1})}) == config_key({"settings": old})
+    assert stored_settings(after, {**old, "multigrid": 3}) == {**old, "multigrid": 3}
+    assert stored_settings(before, {"cfl": 3.5}) == {"cfl": 3.5}  # keyed settings stay at their default

@@ -79,7 +79,7 @@ def test_taichi_residual_matches_numpy_on_a_perturbed_moving_grid(transparent, m
     Sn = (k.vol.to_numpy()[..., None] * U) * (1.0 + 0.01 * rng.standard_normal(U.shape))
     k.Sn.from_numpy(Sn)
     phi, inv_dt = 1.5, 1.0 / 0.3
-    k.residual_fused(phi, inv_dt)
+    k.residual_fused(phi, inv_dt, 0)
     R_ti = k.R.to_numpy()
     R_np = NumpyResidual3D.from_kernels(k)(U, phi, inv_dt, Sn)
     assert np.abs(k.Vj.to_numpy()).max() > 1e-3  # the faces do move
@@ -123,7 +123,7 @@ def test_free_stream_is_preserved_through_dual_time_steps_of_a_deforming_grid():
         k.begin_pseudo(cfl)
         for _ in range(5):
             k.pseudo_iteration(cfl, phi, 1.0 / dt)
-        k.residual_fused(phi, 1.0 / dt)
+        k.residual_fused(phi, 1.0 / dt, 0)
         assert np.max(np.abs(k.R.to_numpy())) < 1e-12 * np.max(np.abs(k.Sn.to_numpy())) / dt
     assert not k.take_bad()
     assert np.max(np.abs(k.U.to_numpy() - U_inf)) < 1e-12
@@ -277,7 +277,7 @@ def test_stage_is_the_point_implicit_update_of_the_unsteady_residual():
     r = NumpyResidual3D.from_kernels(k)(U, phi, inv_dt, Sn)
     a = alpha / (1.0 + alpha * phi * dtau * inv_dt)
     expected = U - (a * dtau / V)[..., None] * r
-    ssq = k.stage(alpha, 1.0, phi, inv_dt, 0, cfl, 0)
+    ssq = k.stage(alpha, 1.0, phi, inv_dt, 0, cfl, 0, 0)
     change = np.abs(expected - U).max()
     assert change > 1e-4
     assert np.abs(k.U.to_numpy() - expected).max() < 1e-12 * change
@@ -327,7 +327,7 @@ def test_residual_smoothing_solves_the_three_line_systems():
     b = (dtau / V)[..., None] * r
     eps = (0.6, 0.8, 0.5)
     k.set_smoothing(*eps)
-    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 1)
+    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 1, 0)
     x = (U - k.U.to_numpy()) / alpha
     back = x
     for axis, e in enumerate(eps):
@@ -337,7 +337,7 @@ def test_residual_smoothing_solves_the_three_line_systems():
     k.set_smoothing(0.0, 0.0, 0.0)
     _state(k, np.random.default_rng(14), amp=0.01)
     k.begin_pseudo(cfl)
-    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 0)
+    k.stage(alpha, 1.0, 0.0, 0.0, 0, cfl, 0, 0)
     np.testing.assert_allclose((U - k.U.to_numpy()) / alpha, b, rtol=0, atol=1e-12 * np.abs(b).max())
 
 

@@ -59,3 +59,23 @@ def test_lifting_surface_slope_of_the_planform():
     assert lifting_surface_slope(AGARD_445_6, 0.0) < lifting_surface_slope(AGARD_445_6, 0.5)
     with pytest.raises(SettingsError):
         lifting_surface_slope(AGARD_445_6, 1.1)
+
+
+@pytest.mark.parametrize("name", ["euler3d-lift", "euler3d-responses", "euler3d-mesh"])
+def test_each_committed_report_is_rebuilt_from_its_committed_units(name, tmp_path):
+    """Issue 20, item 6, for the 3D reports: their units are committed beside them and the study's
+    configurations of today still find them (a setting added to euler3d with
+    ``keyed_at_default=False`` leaves the keys alone; any other change of a default shows here)."""
+    import shutil
+    from pathlib import Path
+
+    from benchsuite.plugins import default_registry
+    from benchsuite.validate import run_study
+
+    study = default_registry().study(name)
+    units = Path(__file__).resolve().parents[2] / "reports" / study.out / "units"
+    assert units.is_dir(), f"{units}: the committed report's units are missing"
+    assert max(p.stat().st_size for p in units.rglob("*.json")) < 1_000_000
+    shutil.copytree(units, tmp_path / study.out / "units")
+    _, ctx = run_study(study, tmp_path, quiet=True)
+    assert ctx.computed == 0 and ctx.reused > 0

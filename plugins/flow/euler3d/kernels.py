@@ -93,8 +93,11 @@ TM-107746),
 the dissipation evaluated at stages 1, 3, 5 and blended with :math:`\\beta`, and local pseudo-time
 steps :math:`\\Delta\\tau = \\mathrm{CFL} \\, V / (\\Lambda_i + \\Lambda_j + \\Lambda_k)`,
 :math:`\\Lambda_d = |\\mathbf{u} \\cdot \\bar{\\mathbf{S}}_d - \\bar V_{g,d}| + a |\\bar{\\mathbf{S}}_d|` with
-:math:`\\bar{\\mathbf{S}}_d` the mean of the cell's two faces of direction ``d``.  Not yet here (the
-solver's work): implicit residual smoothing, the multigrid forcing and coarse levels.
+:math:`\\bar{\\mathbf{S}}_d` the mean of the cell's two faces of direction ``d``.  Implicit residual
+smoothing is :meth:`Euler3DKernels.stage`'s ``smooth``; for the FAS multigrid
+(:mod:`~benchsuite_plugins.flow.euler3d.multigrid`) a coarse level (``coarse=True``) holds the forcing
+``P`` that ``forced`` calls add to :math:`R^*`, and :meth:`set_dissipation`'s floor of
+:math:`\\varepsilon^{(2)}` gives it the first-order dissipation.
 
 Layout and loops
 ----------------
@@ -197,10 +200,13 @@ class Euler3DKernels:
     serial : bool, optional
         Run every loop on the calling thread (default: grids under euler2d's ``SERIAL_CELLS``,
         or Taichi on one thread).
+    coarse : bool
+        A multigrid coarse level (:mod:`~benchsuite_plugins.flow.euler3d.multigrid`): it holds the
+        forcing ``P`` and the restricted state ``Ur`` of the FAS cycle (the finest level does not).
     """
 
     def __init__(self, X: np.ndarray, k_tip: int, transparent_wall: bool = False, serial=None,
-                 top_symmetry: bool = False):
+                 top_symmetry: bool = False, coarse: bool = False):
         ensure_taichi()
         X = np.ascontiguousarray(X, dtype=np.float64)
         if X.ndim != 4 or X.shape[-1] != 3 or min(X.shape[:3]) < 5:
@@ -233,13 +239,15 @@ class Euler3DKernels:
         self.vn, self.vnm1, self.vnm2 = S(cells), S(cells), S(cells)
         self.U, self.U0, self.W, self.R, self.Dc, self.Sn = (V5(cells) for _ in range(6))
         self.Un, self.Unm1, self.Unm2 = V5(cells), V5(cells), V5(cells)
+        forcing = cells if coarse else (1, 1, 1)  # the FAS cycle's fields, read only by forced calls
+        self.P, self.Ur = V5(forcing), V5(forcing)
         self.Fi, self.Fj, self.Fk = V5(fi), V5(fj), V5(fk)  # face flux (minus dissipation in the residual)
         self.Di, self.Dj, self.Dk = V5(fi), V5(fj), V5(fk)  # face dissipation (stages)
         # the residual's carried faces: each task's i - 1/2 faces of its plane and j - 1/2 faces of its column
         self.n_tasks = 1 if self.serial else min(threads, ni)
         self.hI, self.hJ = V5((self.n_tasks, nj, nk)), V5((self.n_tasks, nk))
         self.Winf = ti.Vector.field(5, ti.f64, shape=())
-        self.par = S((5,))  # k2, k4, and the residual smoothing's eps_i, eps_j, eps_k
+        self.par = S((6,))  # k2, k4, the residual smoothing's eps_i, eps_j, eps_k, and the floor of eps2
         self.cpi, self.invi = S((ni,)), S((ni,))  # the smoothing lines' Thomas factors
         self.cpj, self.invj = S((nj,)), S((nj,))
         self.cpk, self.invk = S((nk,)), S((nk,))
@@ -262,10 +270,13 @@ class Euler3DKernels:
         if self.top_symmetry and np.any(X[:, :, -1, 1] != X[0, 0, -1, 1]):
             raise ValueError("euler3d: the second symmetry plane's nodes (k = nk) must lie in one plane y = const")
 
-    def set_dissipation(self, k2: float, k4: float) -> None:
-        """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`."""
+    def set_dissipation(self, k2: float, k4: float, e2_min: float = 0.0) -> None:
+        """JST coefficients :math:`\\kappa^{(2)}, \\kappa^{(4)}`, and a floor ``e2_min`` of
+        :math:`\\varepsilon^{(2)}` (a multigrid coarse level's first-order dissipation; 0 on the finest,
+        where the floor changes no bit: the sensor is never negative)."""
         self.par[0] = float(k2)
         self.par[1] = float(k4)
+        self.par[5] = float(e2_min)
 
     def set_smoothing(self, eps_i: float, eps_j: float, eps_k: float) -> None:
         """Implicit residual smoothing coefficients along ``i``, ``j`` and ``k`` (0 switches a
@@ -451,7 +462,7 @@ class Euler3DKernels:
     @ti.func
     def _diss(self, Um, U0, U1, Upp, W0, W1, S, Vg, L, nu0, nu1):
         """JST dissipation through the face between ``U0`` and ``U1`` (``Um, Upp`` the outer states)."""
-        e2 = self.par[0] * ti.max(nu0, nu1)
+        e2 = ti.max(self.par[0] * ti.max(nu0, nu1), self.par[5])
         e4 = ti.max(0.0, self.par[1] - e2)
         # the normal velocities as ale_flux writes them, so that the compiler computes them once a face
         qs0 = W0[0] * S[0] + W0[1] * S[1] + W0[2] * S[2]
@@ -662,12 +673,13 @@ class Euler3DKernels:
     # --- residual --------------------------------------------------------------------------
     def residual(self) -> None:
         """The residual ``R(U)`` into ``self.R`` (no time term)."""
-        self.residual_fused(0.0, 0.0)
+        self.residual_fused(0.0, 0.0, 0)
 
     @ti.kernel
-    def residual_fused(self, phi: ti.f64, inv_dt: ti.f64):
-        """``R*(U) = R(U) + (phi V U - S^n) / dt`` into ``R``: the primitive variables, the sensors, the
-        passes over runs of ``i`` planes that compute each face once and sum each cell's (module notes)."""
+    def residual_fused(self, phi: ti.f64, inv_dt: ti.f64, forced: ti.i32):
+        """``R*(U) = R(U) + (phi V U - S^n) / dt`` (``forced``: ``+ P``) into ``R``: the primitive
+        variables, the sensors, the passes over runs of ``i`` planes that compute each face once and sum
+        each cell's (module notes)."""
         self._primitive_loop(0, 0.0, False)
         self._sensors(True)
         ni, nj, nk = self.ni, self.nj, self.nk
@@ -692,6 +704,8 @@ class Euler3DKernels:
                         r = fi - self.hI[t, j, k] + fj - self.hJ[t, k] + self.Fk[i, j, k + 1] - self.Fk[i, j, k]
                         if phi != 0.0 or inv_dt != 0.0:
                             r += inv_dt * (phi * self.vol[i, j, k] * self.U[i, j, k] - self.Sn[i, j, k])
+                        if forced:
+                            r += self.P[i, j, k]
                         self.R[i, j, k] = r
                         self.hI[t, j, k] = fi
                         self.hJ[t, k] = fj
@@ -717,12 +731,13 @@ class Euler3DKernels:
     # --- pseudo-time stage ------------------------------------------------------------------
     @ti.kernel
     def stage(self, alpha: ti.f64, beta: ti.f64, phi: ti.f64, inv_dt: ti.f64, last: ti.i32, cfl: ti.f64,
-              smooth: ti.i32) -> ti.f64:
+              smooth: ti.i32, forced: ti.i32) -> ti.f64:
         """One Runge-Kutta stage (module notes); returns ``sum (R*_rho / V)^2`` of the stage's input.
 
         Expects ``W`` current for ``U``, ``U0`` and ``dtau`` of the iteration; leaves ``U``, ``W`` and, at the
         ``last`` stage, ``U0 = U`` and the new ``dtau``.  With ``smooth``, the update
-        ``dtau R* / V`` is smoothed along ``i``, ``j`` and ``k`` before it is applied (``R`` holds it)."""
+        ``dtau R* / V`` is smoothed along ``i``, ``j`` and ``k`` before it is applied (``R`` holds it); with
+        ``forced``, ``R*`` has the multigrid forcing ``P`` added."""
         diss = beta > 0.0
         self._sensors(diss)
         self._i_faces(diss, True)
@@ -743,6 +758,8 @@ class Euler3DKernels:
                     self.Dc[i, j, k] = D
                 V = self.vol[i, j, k]
                 r = conv - D + inv_dt * (phi * V * self.U0[i, j, k] - self.Sn[i, j, k])
+                if forced:
+                    r += self.P[i, j, k]
                 total += (r[0] / V) ** 2
                 dt = self.dtau[i, j, k]
                 if smooth:
@@ -819,12 +836,13 @@ class Euler3DKernels:
         """Primitives, pseudo-time step and ``U0 = U`` before the first pseudo-iteration."""
         self.primitives(1, cfl)
 
-    def pseudo_iteration(self, cfl: float, phi: float = 0.0, inv_dt: float = 0.0) -> float:
-        """One five-stage pseudo-time iteration; returns the RMS of ``R*_rho / V`` at its first stage."""
+    def pseudo_iteration(self, cfl: float, phi: float = 0.0, inv_dt: float = 0.0, forced: bool = False) -> float:
+        """One five-stage pseudo-time iteration (``forced``: of ``R* + P = 0``, a multigrid coarse level's
+        problem); returns the RMS of ``R*_rho / V`` (``+ P``) at its first stage."""
         norm = 0.0
         smooth = int(max(self.eps) > 0.0)
         for s in range(5):
-            ssq = self.stage(RK5_ALPHA[s], RK5_BETA[s], phi, inv_dt, int(s == 4), cfl, smooth)
+            ssq = self.stage(RK5_ALPHA[s], RK5_BETA[s], phi, inv_dt, int(s == 4), cfl, smooth, int(forced))
             if s == 0:
                 norm = float(np.sqrt(ssq / self.n_cells))
         return norm

@@ -43,7 +43,25 @@ here.  Coarse mesh, M 0.901, V* 0.37, N = 50, steps 4-8 of a bending-torsion mot
 iterations a step; CFL 4 with 0.5, 125-134; CFL 6 with 0.8, 176-183; CFL 8 with 1.0, 199-300; CFL
 3.2 with 0.2, 83-86.  Without smoothing the count falls as 1/CFL: 67-71 at CFL 3.2, 59-64 at 3.6,
 53-57 at 4.0 (2.2 s a step).  So the default is the plain five-stage scheme at CFL 3.5 and the
-smoothing is off; euler2d's FAS multigrid is not here yet (the next step for the cost of a step).
+smoothing is off.
+
+The FAS multigrid (:mod:`~benchsuite_plugins.flow.euler3d.multigrid`; the setting ``multigrid``,
+levels, 1 the default) halves the count but not the cost.  The same case and motion (M 0.901, V* 0.37,
+N = 50, 12 steps of a prescribed bending-torsion motion from rest), one process, in turn, at
+0b4d035 + the multigrid, under a 2-worker sweep: single grid 46-114 iterations a step, 54.5 over
+steps 9-12 at 2.48 s a step (1.95 s when it ran again last); two levels (coarse CFL 1.0) 21-45
+cycles, 24 over steps 9-12 at 2.89 s a step; three levels 19-39 and 23 at 2.71 s.  A cycle is two
+five-stage iterations and a residual on the fine level besides the coarse levels' work, some 2.5
+single-grid iterations.  What did not help (steps 1-8): coarse CFL 1.5, two levels 20-41 cycles but
+three stall at 59; coarse CFL 2, two levels 36-43; coarse CFL 3 diverges at the first step (the coarse
+level alone converges at CFL 3: the forced problem is what fails); no post-smoothing sweep, two
+levels stall at 160 cycles and three diverge; the fine level's residual smoothing (CFL 6, 0.8) with
+two or three levels, 57-85 cycles at 13.5-15 s a step.  Presumably the explicit smoother leaves
+high frequencies across the wall's thin cells that the coarse levels cannot correct (semi-coarsening
+or line-implicit smoothing would be the next things to try; not measured).  At ``multigrid`` 1 the
+code path is the single grid's, bit for bit (five steps on a small grid at 0b4d035 and after: the
+same SHA-256 of the forces), so the multigrid settings are ``keyed_at_default=False`` and stored
+units keep their keys.
 
 Steady state
 ------------
@@ -101,6 +119,15 @@ class Euler3D(DualTimeSolver):
         "smoothing": Setting(0.0, "implicit residual smoothing coefficient, the same along i, j and k (0: off)"),
         "time_order": Setting(2, "order in physical time: BDF1, BDF2, or BDF3 (3: started by a BDF1 and a BDF2 "
                               "step, so the start is second-order)", (1, 2, 3)),
+        # the multigrid's settings came after stored units; at their defaults the numerics are the
+        # single-grid code's, bit for bit, so stored configurations leave them out there
+        "multigrid": Setting(1, "FAS multigrid levels of the pseudo-time iterations of a physical step (1: single "
+                                "grid; measured not to pay yet, see the module notes)", keyed_at_default=False),
+        "cycle": Setting("v", "multigrid cycle", ("v", "w"), keyed_at_default=False),
+        "coarse_cfl": Setting(1.0, "pseudo-time CFL number on the multigrid coarse levels (above 1 the cycle "
+                                   "diverges on the coarse mesh)", keyed_at_default=False),
+        "coarse_e2": Setting(0.15, "first-order dissipation coefficient of the coarse levels",
+                             keyed_at_default=False),
         "extrapolation": Setting(1, "initial guess of each step's pseudo-iterations: 1, linear in time "
                                     "(2 U^n - U^n-1); 0, U^n", (0, 1)),
         **common_settings("euler3d", pseudo_max_iter=300, steady_drop=1.0e-5, steady_max_iter=20000),
@@ -109,6 +136,9 @@ class Euler3D(DualTimeSolver):
     def __init__(self, **settings: Any) -> None:
         super().__init__(**settings)
         check_settings(self.name, self.settings)
+        s = self.settings
+        if int(s["multigrid"]) < 1 or s["coarse_cfl"] <= 0 or s["coarse_e2"] < 0:
+            raise BenchsuiteError("euler3d: multigrid must be >= 1, coarse_cfl positive and coarse_e2 non-negative")
         self.kernels = None
         self.mesh = None
         self.mach: float | None = None
@@ -125,8 +155,8 @@ class Euler3D(DualTimeSolver):
         """:meth:`prepare` on the mesh level with some :class:`~benchsuite_plugins.flow.euler3d.mesh.GridSpec`
         fields changed (a small grid for the tests: ``ni=32, nj=8, ...``)."""
         from benchsuite_plugins.flow.euler3d.forces import wall_face_modes
-        from benchsuite_plugins.flow.euler3d.kernels import Euler3DKernels
         from benchsuite_plugins.flow.euler3d.modes import case_mode_fields
+        from benchsuite_plugins.flow.euler3d.multigrid import Multigrid3D
 
         mach = float(mach)
         if not (MACH_RANGE[0] <= mach <= MACH_RANGE[1]):
@@ -136,7 +166,8 @@ class Euler3D(DualTimeSolver):
         if case.structure.get("kind") != "modal" or not case.structure.get("mode_shapes"):
             raise BenchsuiteError(f"euler3d: case {case.name!r} is not a modal wing with mode_shapes "
                                   "([structure] kind = \"modal\", mode_shapes = ...)")
-        key = (case.name, case.source, self.settings["mesh"], tuple(sorted(grid_changes.items())))
+        key = (case.name, case.source, self.settings["mesh"], self.settings["multigrid"], self.settings["cycle"],
+               tuple(sorted(grid_changes.items())))
         if self._case_key != key:
             t0 = time.perf_counter()
             mesh = make_mesh(self.settings["mesh"], **grid_changes)
@@ -147,17 +178,18 @@ class Euler3D(DualTimeSolver):
             self.mesh = mesh
             self.fields = fields
             self.face_modes = wall_face_modes(fields, mesh.k_tip)
-            self.kernels = Euler3DKernels(mesh.X, mesh.k_tip)
+            self.mg = Multigrid3D(mesh.X, mesh.k_tip, self.settings["multigrid"], self.settings["cycle"])
+            self.kernels = self.mg.fine
             self._case_key = key
-            note(f"euler3d: {fields.shape[0]} modes onto the grid and kernels set up "
+            note(f"euler3d: {fields.shape[0]} modes onto the grid and kernels of {self.mg.n_levels} level(s) set up "
                  f"({time.perf_counter() - t0:.1f} s; Taichi compiles each kernel at its first call, cached after)")
         k = self.kernels
         s = self.settings
-        k.set_dissipation(s["k2"], s["k4"])
+        self.mg.set_dissipation(s["k2"], s["k4"], s["coarse_e2"])
         k.set_smoothing(s["smoothing"], s["smoothing"], s["smoothing"])
         self.mach = mach
         self.alpha0 = math.radians(float(s["alpha0"]))
-        self.Winf = k.set_freestream(mach, self.alpha0)
+        self.Winf = self.mg.set_freestream(mach, self.alpha0)
         k.set_grid(self.mesh.X)
         info = self.steady_state()
         note(f"euler3d: steady state at M {mach:g}: cl {info['cl']:+.4f}, cd {info['cd']:.5f}, "
@@ -178,7 +210,7 @@ class Euler3D(DualTimeSolver):
         q0 = self._amplitudes(run.q0)
         k = self.kernels
         self._X = deform(self.mesh.X, self.fields, q0, where="at the start")
-        k.set_grid(self._X)
+        self.mg.set_grid(self._X)
         k.U.from_numpy(self._steady_U)
         k.Un.copy_from(k.U)
         self._run = dict(vstar=vstar, mu=mu, dt=float(run.dt) * ratio, force_scale=scaling.force_scale(vstar, mu),
@@ -196,15 +228,22 @@ class Euler3D(DualTimeSolver):
 
     _STATE = ("U", "Un", "Unm1", "Unm2", "vn", "vnm1", "vnm2", "X", "dVi", "dVj", "dVk")
 
+    _COARSE_STATE = ("X", "dVi", "dVj", "dVk")  # a coarse level's grid and its swept-volume history
+
     def checkpoint(self) -> object:
         k = self.kernels
-        return dict({name: getattr(k, name).to_numpy() for name in self._STATE},
+        coarse = [{name: getattr(c, name).to_numpy() for name in self._COARSE_STATE} for c in self.mg.levels[1:]]
+        return dict({name: getattr(k, name).to_numpy() for name in self._STATE}, coarse=coarse,
                     run=dict(self._run), Xnp=self._X.copy(), n_log=len(self.step_log))
 
     def restore(self, token: object) -> None:
         k = self.kernels
         for name in self._STATE:
             getattr(k, name).from_numpy(token[name])
+        for c, saved in zip(self.mg.levels[1:], token["coarse"]):
+            for name in self._COARSE_STATE:
+                getattr(c, name).from_numpy(saved[name])
+            c._geometry()
         k._geometry()
         self._X = token["Xnp"].copy()
         self._run = dict(token["run"])
@@ -302,17 +341,17 @@ class Euler3D(DualTimeSolver):
         extrapolate = int(s["extrapolation"]) if run["steps"] >= 2 else 0
         k.new_step(bdf.c1, bdf.c2, bdf.c3, extrapolate)
         X = deform(self.mesh.X, self.fields, q, where=f"at physical step {step}")
-        k.move_grid(X)
+        self.mg.move_grid(X)
         self._X = X
         inv_dt = 1.0 / run["dt"]
-        k.face_speeds(*BDF_SWEPT_WEIGHTS[used], inv_dt)
+        self.mg.face_speeds(*BDF_SWEPT_WEIGHTS[used], inv_dt)
         cfl = s["cfl"]
         k.begin_pseudo(cfl)
         r0, r, n_it = None, 0.0, 0
         for n_it in range(1, int(s["pseudo_max_iter"]) + 1):
-            r = k.pseudo_iteration(cfl, bdf.phi, inv_dt)
+            r = self.mg.cycle(cfl, bdf.phi, inv_dt, s["coarse_cfl"])
             r0 = max(r, 1e-300) if r0 is None else r0
-            if k.take_bad() or not math.isfinite(r) or r > 1e3 * r0:
+            if self.mg.take_bad() or not math.isfinite(r) or r > 1e3 * r0:
                 raise FlowDivergedError(
                     f"euler3d: physical step {step} diverged in pseudo time (iteration {n_it}, residual {r:.3e}, "
                     f"q = {np.asarray(q).round(6).tolist()})")

@@ -49,10 +49,11 @@ def _floats(text: str) -> list[float]:
 def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, periods: float) -> dict:
     """What one run depends on: the case's structure and flow, the scheme, V*, N, its length and
     every solver setting."""
-    from benchsuite.api import resolve_settings
+    from benchsuite.api import resolve_settings, stored_settings
     from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
 
-    settings = resolve_settings("euler3d", Euler3D.settings_spec, case.solver_settings.get("euler3d", {}))
+    settings = stored_settings(Euler3D.settings_spec, resolve_settings(
+        "euler3d", Euler3D.settings_spec, case.solver_settings.get("euler3d", {})))
     return dict(case=case.name, structure=dict(case.structure), mach=float(case.mach),
                 flutter_frequency=float(case.flutter_frequency), perturbation=dict(case.perturbation),
                 scheme=scheme, vstar=float(vstar), n_per_period=int(n_per_period), periods=float(periods),
