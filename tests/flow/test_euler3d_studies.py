@@ -79,3 +79,22 @@ def test_each_committed_report_is_rebuilt_from_its_committed_units(name, tmp_pat
     shutil.copytree(units, tmp_path / study.out / "units")
     _, ctx = run_study(study, tmp_path, quiet=True)
     assert ctx.computed == 0 and ctx.reused > 0
+
+
+def test_coalescence_pairs_the_flutter_branch_with_the_dominant_mode_above_it():
+    """Synthetic identifications: the significant modes drop those under 1 % of the largest and the
+    non-oscillating ones; the partner is the largest-amplitude mode above the branch (not the next in
+    frequency, a heavily damped lag pole here); natural frequencies are sqrt(K / M) / omega_ref."""
+    from benchsuite_plugins.flow.euler3d.studies.responses import coalescence, natural_frequencies, significant_modes
+
+    def mode(w, g, a):
+        return dict(frequency=w, growth_rate=g, amplitude=a)
+
+    modes = [mode(0.0, -2.0, 5e-3), mode(0.34, -0.01, 6e-3), mode(0.52, -1.0, 7e-4), mode(0.97, -0.08, 5e-3),
+             mode(1.34, -0.02, 4e-4), mode(8.9, -0.5, 2e-5)]
+    run = dict(vstar=0.3, modes=modes, branch=modes[1])
+    assert [m["frequency"] for m in significant_modes(run)] == [0.34, 0.52, 0.97, 1.34]
+    [c] = coalescence([run, dict(vstar=0.2, modes=modes, branch=None)])
+    assert c["next"]["frequency"] == 0.97 and abs(c["gap"] - 0.63) < 1e-12
+    w = natural_frequencies(dict(generalized_stiffnesses=[4.0, 9.0], generalized_masses=[1.0, 1.0], omega_ref=2.0))
+    assert w == [1.0, 1.5]

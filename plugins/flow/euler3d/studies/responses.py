@@ -4,8 +4,9 @@ One coupled simulation (:func:`benchsuite.simulate.simulate`) per flutter speed 
 unit (kind ``response-3d``: the run's status, its cost and its four modal histories, a few hundred
 samples each), so that processes started with one ``vstars`` each fill the same store and a
 last call with all of them only draws.  Writes ``responses.png`` (the paper's Fig. 9: q1-q4 against
-time, the identified growth rate and frequency on each panel's legend), ``responses.md`` and
-``responses.json``.
+time, the identified growth rate and frequency on each panel's legend), ``modes.png`` (which mode
+flutters: the frequency and growth rate of every significant identified mode against V*, beside the
+structure's natural frequencies), ``responses.md`` and ``responses.json``.
 
 Two identifications are made for each run when the report is written, from its stored histories
 (so that the analysis may change without a run being redone), every coordinate weighed by the
@@ -30,10 +31,13 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext
 
-__all__ = ["STUDY", "flutter_branch", "identify", "response_unit_config", "run"]
+__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "response_unit_config", "run",
+           "significant_modes"]
 
 FIGURE = "responses.png"
+MODES_FIGURE = "modes.png"
 VERSION = "euler3d-response-1"
+SIGNIFICANT = 0.01  # a mode is drawn when its amplitude is this share of its run's largest oscillating mode
 
 
 def _floats(text: str) -> list[float]:
@@ -98,6 +102,35 @@ def identify(rec: dict, case, weights) -> dict:
                 branch=flutter_branch(modes, case.flutter_frequency, float(t[-1] - t[0])))
 
 
+def significant_modes(rec: dict) -> list[dict]:
+    """The oscillating modes of a run's whole-run identification whose amplitude is at least
+    ``SIGNIFICANT`` of the largest one's, by frequency."""
+    osc = [m for m in rec["modes"] if m["frequency"] > 1e-6]
+    top = max((m["amplitude"] for m in osc), default=0.0)
+    return sorted((m for m in osc if m["amplitude"] >= SIGNIFICANT * top), key=lambda m: m["frequency"])
+
+
+def natural_frequencies(structure: dict) -> list[float]:
+    """The modal structure's in-vacuo frequencies per unit structural time, sqrt(K_i / M_i) / omega_ref."""
+    K, M = np.asarray(structure["generalized_stiffnesses"]), np.asarray(structure["generalized_masses"])
+    return [float(w) for w in np.sqrt(K / M) / float(structure["omega_ref"])]
+
+
+def coalescence(runs: list[dict]) -> list[dict]:
+    """Per run with a flutter branch: the branch, the dominant mode above it (of the significant modes
+    above its frequency, the one of largest amplitude: the branch it approaches), and their gap."""
+    out = []
+    for r in runs:
+        b = r["branch"]
+        if not b:
+            continue
+        above = [m for m in significant_modes(r) if m["frequency"] > b["frequency"] * (1 + 1e-9)]
+        nxt = max(above, key=lambda m: m["amplitude"]) if above else None
+        out.append(dict(vstar=r["vstar"], branch=b, next=nxt,
+                        gap=None if nxt is None else nxt["frequency"] - b["frequency"]))
+    return out
+
+
 def _estimate(runs: list[dict]) -> tuple[float, float] | None:
     """V* where the flutter branch's growth rate crosses zero between neighbouring runs, and the
     branch's frequency there, both interpolated linearly (``None`` without a bracket)."""
@@ -137,6 +170,8 @@ def run(ctx: StudyContext) -> dict:
     runs = [dict(r, **identify(r, case, weights)) for r in runs]
     est = _estimate(runs)
     _figure(ctx, case, runs, scheme, n_per_period)
+    natural = natural_frequencies(case.structure)
+    _modes_figure(ctx, case, runs, natural)
     published = {round(p["mach"], 3): p for p in case.published.get("flutter_points", [])}.get(round(case.mach, 3))
     scaling = WingScaling.from_structure(structure_from_case(case),
                                          case.solver_settings.get("euler3d", {}).get("density_basis", "equivalent"))
@@ -171,6 +206,7 @@ def run(ctx: StudyContext) -> dict:
                   f"f_f = {dim['frequency_hz']:.2f} Hz.")
     else:
         md.append("No two runs' flutter branches bracket zero growth: no flutter speed is estimated.")
+    md += _modes_section(runs, natural)
     if published:
         md.append(f"The experiment (Yates 1987) at this Mach number: V*_f = {published['flutter_speed_index']}, "
                   f"omega_f / omega_alpha = {published['frequency_ratio']}; the paper's Euler solver: 0.398 and 0.3912.")
@@ -208,6 +244,70 @@ def _figure(ctx, case, runs, scheme, n_per_period) -> None:
     mesh = runs[0]["mesh"] if runs else "?"
     ctx.save_figure(fig, FIGURE, f"{case.name}: euler3d ({mesh} mesh), {scheme}, N = {n_per_period}, M = {case.mach:g}",
                     dpi=110)
+
+
+def _modes_section(runs: list[dict], natural: list[float]) -> list[str]:
+    """Which mode flutters: the flutter branch against the mode above it, and each run's significant modes."""
+    md = ["", f"### Which mode flutters (`{MODES_FIGURE}`)", "",
+          "The structure's natural frequencies (in vacuo, per unit tau): "
+          + ", ".join(f"mode {i + 1} {w:.4f}" for i, w in enumerate(natural)) + ". Identified modes of each whole run "
+          f"with at least {SIGNIFICANT:.0%} of its largest oscillating mode's amplitude, omega (growth rate):", "",
+          "| V* | flutter branch | dominant mode above it | gap | significant modes |", "|---|---|---|---|---|"]
+    pairs = coalescence(runs)
+    for c, r in zip(pairs, [r for r in runs if r["branch"]]):
+        b, n = c["branch"], c["next"]
+        md.append(f"| {c['vstar']:.4g} | {b['frequency']:.4f} ({b['growth_rate']:+.2e}) | "
+                  + (f"{n['frequency']:.4f} ({n['growth_rate']:+.2e})" if n else "—") + " | "
+                  + (f"{c['gap']:.4f}" if c["gap"] is not None else "—") + " | "
+                  + "; ".join(f"{m['frequency']:.3f} ({m['growth_rate']:+.3f})" for m in significant_modes(r)) + " |")
+    if pairs and pairs[0]["next"]:
+        near = lambda w: int(np.argmin([abs(math.log(w / x)) for x in natural])) + 1  # noqa: E731
+        gaps = [c["gap"] for c in pairs if c["gap"] is not None]
+        md += ["", f"At the lowest V* the flutter branch lies nearest mode {near(pairs[0]['branch']['frequency'])}'s "
+               f"natural frequency and the dominant mode above it nearest mode {near(pairs[0]['next']['frequency'])}'s; "
+               f"from V* {pairs[0]['vstar']:g} to {pairs[-1]['vstar']:g} their gap goes "
+               + " -> ".join(f"{g:.3f}" for g in gaps) + ", the branch's growth rate "
+               + " -> ".join(f"{c['branch']['growth_rate']:+.4f}" for c in pairs) + "."]
+    md.append("")
+    return md
+
+
+def _modes_figure(ctx, case, runs, natural) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_w, ax_g) = plt.subplots(2, 1, figsize=(8, 8), sharex=True)
+    for r in runs:
+        ms = significant_modes(r)
+        top = max((m["amplitude"] for m in ms), default=1.0)
+        size = [12 + 60 * (1 + math.log10(max(m["amplitude"] / top, 1e-2)) / 2) for m in ms]
+        ax_w.scatter([r["vstar"]] * len(ms), [m["frequency"] for m in ms], s=size, c="tab:blue", alpha=0.6)
+        ax_g.scatter([r["vstar"]] * len(ms), [m["growth_rate"] for m in ms], s=size, c="tab:blue", alpha=0.6)
+    pairs = coalescence(runs)
+    for key, colour, label in (("branch", "tab:red", "flutter branch"), ("next", "tab:green", "dominant mode above it")):
+        pts = [(c["vstar"], c[key]) for c in pairs if c[key]]
+        if pts:
+            ax_w.plot([v for v, _ in pts], [m["frequency"] for _, m in pts], "o-", c=colour, label=label)
+            ax_g.plot([v for v, _ in pts], [m["growth_rate"] for _, m in pts], "o-", c=colour, label=label)
+    # the structural branches in view: modes 1-3 in frequency; growth rates of the two lines and beyond
+    ax_w.set_ylim(0.0, 1.15 * sorted(natural)[min(2, len(natural) - 1)])
+    shown = [c[k]["growth_rate"] for c in pairs for k in ("branch", "next") if c[k]]
+    ax_g.set_ylim(min([-0.1, *shown]) * 1.5, max([0.02, *shown]) * 1.5)
+    for i, w in enumerate(natural):
+        ax_w.axhline(w, ls="--", lw=0.8, c="gray")
+        ax_w.annotate(f"mode {i + 1} in vacuo", (ax_w.get_xlim()[1], w), fontsize=7, va="bottom", ha="right",
+                      color="gray")
+    ax_g.axhline(0.0, lw=0.8, c="k")
+    ax_w.set_ylabel("omega / omega_alpha")
+    ax_g.set_ylabel("growth rate per unit tau")
+    ax_g.set_xlabel("V*")
+    for ax in (ax_w, ax_g):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    ctx.save_figure(fig, MODES_FIGURE, f"{case.name}: identified modes against V* (M = {case.mach:g}); marker size: "
+                    "amplitude share; modes off the axes in responses.md", dpi=110)
 
 
 STUDY = Study(
