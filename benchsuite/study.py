@@ -7,7 +7,8 @@ registers :class:`Study` objects; ``benchsuite validate`` lists them and runs on
 stored and resumable units (``--force`` recomputes), the provenance header, atomic writes and
 figures.  So a study imports only the framework's public API (this module, :mod:`benchsuite.api`,
 :mod:`benchsuite.simulate`, :mod:`benchsuite.flutter`, :mod:`benchsuite.analysis`,
-:mod:`benchsuite.convergence`), never the harness's internals or the command line.
+:mod:`benchsuite.convergence`, :mod:`benchsuite.boundary`), never the harness's internals or the
+command line.  :func:`names` and :func:`floats` parse the list options studies take.
 """
 
 from __future__ import annotations
@@ -17,6 +18,23 @@ from pathlib import Path
 from typing import Any, Callable, Protocol
 
 from benchsuite.api import Setting
+from benchsuite.errors import SettingsError
+
+
+def names(text: str, option: str) -> list[str]:
+    """The words of a comma-separated option (``"coarse,medium"``); at least one."""
+    out = [x.strip() for x in str(text).split(",") if x.strip()]
+    if not out:
+        raise SettingsError(f"option {option!r}: expected a comma-separated list, got {text!r}")
+    return out
+
+
+def floats(text: str, option: str) -> list[float]:
+    """The numbers of a comma-separated option (``"0.75,0.81"``); at least one."""
+    try:
+        return [float(x) for x in names(text, option)]
+    except ValueError:
+        raise SettingsError(f"option {option!r}: expected comma-separated numbers, got {text!r}") from None
 
 
 class StudyContext(Protocol):

@@ -1,11 +1,10 @@
 """The ``euler2d-transonic-dip`` study: a case's flutter boundary against the Mach number.
 
-One flutter search (:func:`benchsuite.flutter.find_flutter`) per Mach number at ``n_per_period``
-steps per reference flutter period, each a stored unit (kind ``flutter``) with the configuration it
-depends on, reused by a later run with the same one.  The searches run in the order given, each
-starting from the previous point's flutter speed (``start``, else the case's reference, for the
-first); the start changes only the runs that find a root, so it is not part of a unit's
-configuration.  The time step is the reference flutter period over ``n_per_period`` at every Mach
+One flutter search per Mach number at ``n_per_period`` steps per reference flutter period, each a
+stored unit (kind ``flutter``) with the configuration it depends on, reused by a later run with the
+same one: the framework's :func:`benchsuite.boundary.search_boundary`, which runs the searches in the
+order given, each starting from the previous point's flutter speed (``start``, else the case's
+reference, for the first).  The time step is the reference flutter period over ``n_per_period`` at every Mach
 number (the case's ``flutter_frequency``), so the steps per actual period follow the flutter
 frequency.  Writes ``report.md``, ``dip.csv`` and ``dip.png``.
 
@@ -17,18 +16,12 @@ recomputes them with the one search.
 
 from __future__ import annotations
 
-import dataclasses
-import time
-
 from benchsuite.api import Setting
+from benchsuite.boundary import SEARCH
 from benchsuite.study import Study, StudyContext
 from benchsuite_plugins.flow.euler2d.studies.report_helpers import floats, pyplot, seconds
 
 __all__ = ["SEARCH", "STUDY", "dip_config", "run"]
-
-#: What a unit computed by this study's search records as ``search``.
-SEARCH = "benchsuite.flutter.find_flutter (secant refinement, parasitic-mode rules), step 0.1"
-FIRST_STEP = 0.1  # the first relative bracketing step: a root may move by a third from one Mach number to the next
 
 
 def dip_config(case, mach: float, scheme: str, n_per_period: int, periods: float, xtol: float,
@@ -44,39 +37,20 @@ def dip_config(case, mach: float, scheme: str, n_per_period: int, periods: float
 
 
 def run(ctx: StudyContext) -> dict:
-    """One flutter point per Mach number; ``report.md``, ``dip.csv``, ``dip.png``."""
-    from benchsuite.flutter import find_flutter
-    from benchsuite.simulate import make_solver, reference_flutter, resolve_case
+    """One flutter point per Mach number (:func:`benchsuite.boundary.search_boundary`); ``report.md``,
+    ``dip.csv``, ``dip.png``."""
+    from benchsuite.boundary import BoundaryPoint, search_boundary
+    from benchsuite.simulate import resolve_case
 
     o = ctx.options
     base = resolve_case(o["case"])
     scheme, n_per_period, xtol = o["scheme"], o["n_per_period"], o["xtol"]
     periods = float(base.periods)
-    guess = o["start"] or None
-    points = []
-    for M in floats(o["machs"], "machs"):
-        cfg = dip_config(base, M, scheme, n_per_period, periods, xtol)
-
-        def search(M=M, v_start=guess) -> dict:
-            c = dataclasses.replace(base, mach=float(M))
-            flow = make_solver(c, "euler2d")
-            v0 = v_start if v_start is not None else reference_flutter(c, flow)[0]
-            v0 = c.vstar if v0 is None else v0        # no reference speed for this solver: the case's V*
-            t0 = time.perf_counter()
-            r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP, xtol=xtol,
-                             on_run=lambda x: ctx.progress(f"M {M:g}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"))
-            return dict(mach=float(M), flutter_speed_index=r.flutter_speed_index, flutter_frequency=r.flutter_frequency,
-                        status=r.status, start=float(v0), runs=list(r.runs),
-                        steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,
-                        search=SEARCH, commit=ctx.commit)
-
-        pt = ctx.unit("flutter", cfg, search)
-        if pt["flutter_speed_index"] is not None:
-            guess = pt["flutter_speed_index"]
-        points.append(pt)
-        ctx.progress(f"M {pt['mach']:g}: V_f* {pt['flutter_speed_index']}, omega_f {pt['flutter_frequency']}, "
-                     f"{pt['status']}, {len(pt['runs'])} runs, {pt['wall_time_s']:.0f} s"
-                     f"{' (stored)' if pt['reused'] else ''}")
+    machs = floats(o["machs"], "machs")
+    points = search_boundary(ctx, base, "euler2d", [BoundaryPoint(M) for M in machs], scheme, n_per_period, periods,
+                             xtol, o["start"] or None,
+                             lambda p: dip_config(base, p.mach, scheme, n_per_period, periods, xtol))
+    cfg = dip_config(base, machs[-1], scheme, n_per_period, periods, xtol)
     _write_report(ctx, base, points, cfg, scheme, n_per_period, periods, xtol)
     return {"points": [{k: p[k] for k in ("mach", "flutter_speed_index", "flutter_frequency", "status")}
                        for p in points]}

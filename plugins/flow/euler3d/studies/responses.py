@@ -28,8 +28,7 @@ import time
 import numpy as np
 
 from benchsuite.api import Setting
-from benchsuite.errors import SettingsError
-from benchsuite.study import Study, StudyContext
+from benchsuite.study import Study, StudyContext, floats
 
 __all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "response_unit_config", "run",
            "significant_modes"]
@@ -38,16 +37,6 @@ FIGURE = "responses.png"
 MODES_FIGURE = "modes.png"
 VERSION = "euler3d-response-1"
 SIGNIFICANT = 0.01  # a mode is drawn when its amplitude is this share of its run's largest oscillating mode
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        out = [float(x) for x in str(text).split(",") if x.strip()]
-    except ValueError:
-        out = []
-    if not out:
-        raise SettingsError(f"option 'vstars': expected comma-separated numbers, got {text!r}")
-    return out
 
 
 def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, periods: float) -> dict:
@@ -159,7 +148,7 @@ def run(ctx: StudyContext) -> dict:
         return _response(case, flows[0], scheme, v, n_per_period, periods)
 
     runs = []
-    for v in _floats(o["vstars"]):
+    for v in floats(o["vstars"], "vstars"):
         rec = ctx.unit("response-3d", response_unit_config(case, scheme, v, n_per_period, periods),
                        lambda v=v: response(v))
         runs.append(rec)

@@ -1,0 +1,85 @@
+"""A flutter boundary: one flutter search per flow condition, each a stored unit, continued from the last root.
+
+What every solver's boundary study shares (euler2d's transonic dip, euler3d's boundary across the
+AGARD wing's Mach numbers): for each point, in the order given, a flutter search
+(:func:`benchsuite.flutter.find_flutter`) of the case at the point's Mach number and, where the point
+names one, its own mass ratio; started from the root of the point nearest in Mach number found so far
+(in a monotone order, the previous one's; ``start``, else the solver's reference, else the case's
+``vstar``, before any); stored through the study's context as a unit of
+kind ``flutter`` under the configuration the study gives it.  The start changes only the runs that
+find a root, so it is not part of a unit's configuration.  The reports are each study's own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Callable
+
+from benchsuite.api import Case
+from benchsuite.study import StudyContext
+
+__all__ = ["SEARCH", "BoundaryPoint", "point_case", "search_boundary"]
+
+#: What a unit computed by these searches records as ``search``.
+SEARCH = "benchsuite.flutter.find_flutter (secant refinement, parasitic-mode rules), step 0.1"
+FIRST_STEP = 0.1  # the first relative bracketing step: a root may move by a third from one Mach number to the next
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundaryPoint:
+    """One flow condition of a boundary: the Mach number and, where it differs, the mass ratio."""
+
+    mach: float
+    mu: float | None = None
+
+
+def point_case(base: Case, point: BoundaryPoint) -> Case:
+    """``base`` at the point's Mach number (and mass ratio)."""
+    changes: dict = {"mach": float(point.mach)}
+    if point.mu is not None:
+        changes["structure"] = {**base.structure, "mu": float(point.mu)}
+    return dataclasses.replace(base, **changes)
+
+
+def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[BoundaryPoint], scheme: str,
+                    n_per_period: int, periods: float, xtol: float, start: float | None,
+                    config: Callable[[BoundaryPoint], dict]) -> list[dict]:
+    """The flutter point of each of ``points`` (module notes), as the stored records: ``mach``,
+    ``flutter_speed_index``, ``flutter_frequency``, ``status``, ``start``, ``runs``, ``steady`` (the
+    solver's steady start-up), ``wall_time_s``, ``search``, ``commit`` (and ``mu`` where the point
+    names one), plus the context's ``reused``."""
+    from benchsuite.flutter import find_flutter
+    from benchsuite.simulate import make_solver, reference_flutter
+
+    found: list[tuple[float, float]] = []  # (Mach, root) of the points found so far
+    out = []
+    for p in points:
+        guess = min(found, key=lambda f: abs(f[0] - p.mach))[1] if found else (start or None)
+
+        def search(p=p, v_start=guess) -> dict:
+            c = point_case(base, p)
+            flow = make_solver(c, solver)
+            v0 = v_start if v_start is not None else reference_flutter(c, flow)[0]
+            v0 = c.vstar if v0 is None else v0        # no reference speed for this solver: the case's V*
+            t0 = time.perf_counter()
+            where = f"M {p.mach:g}" + (f", mu {p.mu:g}" if p.mu is not None else "")
+            r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP,
+                             xtol=xtol, on_run=lambda x: ctx.progress(
+                                 f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"))
+            rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
+                       flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
+                       steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,
+                       search=SEARCH, commit=ctx.commit)
+            if p.mu is not None:
+                rec["mu"] = float(p.mu)
+            return rec
+
+        pt = ctx.unit("flutter", config(p), search)
+        if pt["flutter_speed_index"] is not None:
+            found.append((float(p.mach), float(pt["flutter_speed_index"])))
+        out.append(pt)
+        ctx.progress(f"M {pt['mach']:g}: V_f* {pt['flutter_speed_index']}, omega_f {pt['flutter_frequency']}, "
+                     f"{pt['status']}, {len(pt['runs'])} runs, {pt['wall_time_s']:.0f} s"
+                     f"{' (stored)' if pt['reused'] else ''}")
+    return out

@@ -1,0 +1,67 @@
+"""The ``euler3d-boundary`` study and the framework's boundary search it runs (``benchsuite.boundary``):
+each point at its published mass ratio, each search started from the nearest Mach number's root, the
+report beside the experiment.  The flutter searches themselves are stubbed here (a real one takes
+hours on euler3d); ``benchsuite.flutter``'s own tests test the search."""
+
+from __future__ import annotations
+
+import math
+import types
+
+import pytest
+
+from benchsuite.errors import SettingsError
+from benchsuite.plugins import default_registry
+
+
+@pytest.fixture(scope="module")
+def case():
+    return default_registry().case("agard445.6")
+
+
+def test_each_point_takes_its_published_mass_ratio(case):
+    from benchsuite_plugins.flow.euler3d.studies.boundary import boundary_config, boundary_points
+
+    pts = boundary_points(case, [0.901, 0.499, 0.96], "published")
+    assert [(p.mach, p.mu) for p in pts] == [(0.901, 143.92), (0.499, 33.465), (0.96, 225.82)]
+    assert [p.mu for p in boundary_points(case, [0.7], "case")] == [None]
+    with pytest.raises(SettingsError, match="no flutter point at M 0.7"):
+        boundary_points(case, [0.7], "published")
+    a, b = (boundary_config(case, p, "hlm4", 50, 8.0, 1e-3) for p in pts[:2])
+    assert (a["structure"]["mu"], b["structure"]["mu"]) == (143.92, 33.465) and (a["mach"], b["mach"]) == (0.901, 0.499)
+    assert "multigrid" not in a["settings"] and a["settings"]["mesh"] == "coarse"  # stored_settings
+
+
+def test_the_study_continues_from_the_nearest_root_and_reports_against_the_experiment(case, monkeypatch, tmp_path):
+    """Stubbed searches return V*_f = 0.4 + (M - 0.9) and omega 0.42 at the mass ratio they were given:
+    the order 0.901, 0.499, 0.954, 0.678 starts 0.499 and 0.954 from 0.901's root (not 0.954 from
+    the previous, 0.499's) and 0.678 from 0.499's (the nearest found); the report's differences and U_f are those computed here by hand."""
+    import benchsuite.flutter as flutter
+    import benchsuite.simulate as simulate
+    from benchsuite.validate import run_study
+
+    calls = []
+
+    def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run):
+        calls.append((c.mach, c.structure["mu"], vstar_guess))
+        v = 0.4 + (c.mach - 0.9)
+        return types.SimpleNamespace(flutter_speed_index=v, flutter_frequency=0.42, status="ok",
+                                     runs=[dict(vstar=v, growth_rate=0.0, frequency=0.42)])
+
+    monkeypatch.setattr(flutter, "find_flutter", fake_search)
+    monkeypatch.setattr(simulate, "make_solver", lambda c, name: types.SimpleNamespace(steady_info={}))
+    study = default_registry().study("euler3d-boundary")
+    summary, ctx = run_study(study, tmp_path, {"machs": "0.901,0.499,0.954,0.678", "start": 0.38}, quiet=True)
+    assert [round(m, 3) for m, _, _ in calls] == [0.901, 0.499, 0.954, 0.678]
+    assert [mu for _, mu, _ in calls] == [143.92, 33.465, 225.82, 68.753]
+    starts = [g for _, _, g in calls]
+    assert starts[0] == 0.38 and starts[1] == pytest.approx(0.401) and starts[2] == pytest.approx(0.401)
+    assert starts[3] == pytest.approx(0.4 + 0.499 - 0.9)
+    text = (tmp_path / study.out / "boundary.md").read_text()
+    U = 0.401 * 0.2794 * 239.3 * math.sqrt(143.92)     # V* b_s omega_alpha sqrt(mu)
+    row = next(line for line in text.splitlines() if line.startswith("| 0.901 |"))
+    assert f"{100 * (0.401 / 0.37 - 1):+.1f} %" in row and f"{U:.1f}" in row
+    assert f"{100 * (0.42 / 0.4225 - 1):+.1f} %" in row
+    assert (tmp_path / study.out / "boundary.png").exists() and ctx.computed == 4
+    again, ctx2 = run_study(study, tmp_path, {"machs": "0.901,0.499,0.954,0.678", "start": 0.38}, quiet=True)
+    assert ctx2.computed == 0 and ctx2.reused == 4 and len(calls) == 4
