@@ -6,8 +6,10 @@ AGARD wing's Mach numbers): for each point, in the order given, a flutter search
 names one, its own mass ratio; started from the root of the point nearest in Mach number found so far
 (in a monotone order, the previous one's; ``start``, else the solver's reference, else the case's
 ``vstar``, before any); stored through the study's context as a unit of
-kind ``flutter`` under the configuration the study gives it.  The start changes only the runs that
-find a root, so it is not part of a unit's configuration.  The reports are each study's own.
+kind ``flutter`` under the configuration the study gives it, and each run of a search too (kind
+``flutter-run``, that configuration and the run's ``vstar``), so a search stopped part way resumes
+from its stored runs.  The start changes only the runs that find a root, so it is not part of a
+unit's configuration.  The reports are each study's own.
 """
 
 from __future__ import annotations
@@ -64,9 +66,11 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             v0 = c.vstar if v0 is None else v0        # no reference speed for this solver: the case's V*
             t0 = time.perf_counter()
             where = f"M {p.mach:g}" + (f", mu {p.mu:g}" if p.mu is not None else "")
+            cfg = config(p)
             r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP,
                              xtol=xtol, on_run=lambda x: ctx.progress(
-                                 f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"))
+                                 f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
+                             run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)}, run))
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,

@@ -232,7 +232,8 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
                    xtol: float = DEFAULT_SEARCH["xtol"], max_iter: int = DEFAULT_SEARCH["max_iter"], q0=None, qdot0=None,
                    divergence_factor: float = 1e4, omega_ref: float | None = None,
                    parasitic_xtol: float = PARASITIC_XTOL, registry=None,
-                   on_run: Callable[[FlutterRun], None] | None = None) -> tuple[FlutterResult, Any]:
+                   on_run: Callable[[FlutterRun], None] | None = None,
+                   run_cache: Callable[[float, Callable[[], dict]], dict] | None = None) -> tuple[FlutterResult, Any]:
     """The flutter speed of one scheme at one N, by the rules of the module notes.
 
     Parameters
@@ -249,11 +250,16 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
         The reference flutter frequency; without it no root is judged parasitic.
     on_run : callable, optional
         Called with each :class:`FlutterRun` as it finishes (progress).
+    run_cache : callable, optional
+        ``run_cache(vstar, compute) -> run`` returns the stored summary of the run at ``vstar`` or
+        ``compute()``'s (and stores it): a search stopped part way resumes from its stored runs, which
+        lead it to the same speeds again (the search is deterministic given its runs).
 
     Returns
     -------
-    (FlutterResult, Response)
-        The result and the first run's response (at ``vstar_guess``).
+    (FlutterResult, Response or None)
+        The result and the first run's response (at ``vstar_guess``; ``None`` where ``run_cache``
+        had it stored).
 
     Notes
     -----
@@ -269,17 +275,25 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     def g(v: float) -> float:
         if v in memo:
             return memo[v]
-        c0 = time.process_time()
-        resp = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, q0=q0, qdot0=qdot0,
-                        registry=registry, divergence_factor=divergence_factor)
-        run = run_summary(resp, time.process_time() - c0)
-        if not first:
-            first.append(resp)
+
+        def compute() -> dict:
+            c0 = time.process_time()
+            resp = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, q0=q0,
+                            qdot0=qdot0, registry=registry, divergence_factor=divergence_factor)
+            if not runs:
+                first.append(resp)
+            return dict(run_summary(resp, time.process_time() - c0), period=resp.period)
+
+        run = dict(compute() if run_cache is None else run_cache(v, compute))
+        for k in ("reused", "unit_wall_time_s"):  # what a store adds to a record
+            run.pop(k, None)
+        period = run.pop("period")
+        run = {k: (math.nan if x is None and k in ("growth_rate", "frequency") else x) for k, x in run.items()}
         gr = run["growth_rate"]
-        if resp.status == "diverged" and not (gr > 0):
-            gr = 1.0 / resp.period
+        if run["status"] == "diverged" and not (gr > 0):
+            gr = 1.0 / period
         if not math.isfinite(gr):
-            raise BenchsuiteError(f"no growth rate could be identified from the run at V* = {v:.6g} ({resp.status})")
+            raise BenchsuiteError(f"no growth rate could be identified from the run at V* = {v:.6g} ({run['status']})")
         run["search_growth_rate"] = gr
         runs.append(run)
         memo[v] = gr
@@ -296,7 +310,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
             freq = flutter_frequency_at(next(r["frequency"] for r in runs if r["vstar"] == near), grow_freq, omega_ref)
         return FlutterResult(search_status=status, root=root, frequency=freq, growing_frequency=grow_freq,
                              vstar_guess=vstar_guess, runs=runs, omega_ref=omega_ref, parasitic_stop=parasitic_stop,
-                             parasitic_xtol=parasitic_xtol, n_per_period=int(n_per_period)), first[0]
+                             parasitic_xtol=parasitic_xtol, n_per_period=int(n_per_period)), (first or [None])[0]
 
     v0 = float(vstar_guess)
     g0 = g(v0)
@@ -372,6 +386,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
 def find_flutter(case, solver: str | FlowSolver | None = None, scheme: str = "hlm4", n_per_period: int = 200, *,
                  periods: float | None = None, vstar_guess: float | None = None, solver_settings: dict | None = None,
                  registry: Registry | None = None, on_run: Callable[[FlutterRun], None] | None = None,
+                 run_cache: Callable[[float, Callable[[], dict]], dict] | None = None,
                  **search: Any) -> FlutterResult:
     """:func:`flutter_search` from names: resolve the case, make and prepare the solver, start at the
     solver's reference flutter speed (else the case's ``vstar``), judge roots against the reference
@@ -388,7 +403,7 @@ def find_flutter(case, solver: str | FlowSolver | None = None, scheme: str = "hl
     params = {**DEFAULT_SEARCH, **search}
     res, _ = flutter_search(case, flow, scheme, n_per_period, float(case.periods if periods is None else periods),
                             vstar_guess, omega_ref=flutter_frequency(case, flow), registry=registry, on_run=on_run,
-                            **params)
+                            run_cache=run_cache, **params)
     res.case, res.solver = case.name, flow.name
     res.scheme = scheme if isinstance(scheme, str) else scheme.name
     return res

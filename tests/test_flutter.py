@@ -113,3 +113,39 @@ def test_an_unknown_growing_frequency_is_no_verdict_on_the_root():
     assert root_status(base, 1.0) == "ok"
     assert root_status(dict(base, growing_frequency=None, runs=runs[:2]), 1.0) == "ok"    # nothing known: no verdict
     assert root_status(dict(base, growing_frequency=26.0), 1.0) == "unstable"
+
+
+def test_a_search_stopped_part_way_resumes_from_its_stored_runs(tmp_path):
+    """``run_cache``: a search whose third run is interrupted, run again with the runs it stored, asks
+    for the same speeds, recomputes only from the interrupted one and finds the root of an
+    uninterrupted search to the last digit (stored through JSON, as a study's store keeps them)."""
+    import json
+
+    c = resolve_case("typical-section")
+    flow = make_solver(c, "theodorsen")
+    plain = find_flutter(c, flow, "hlm4", 100, vstar_guess=c.vstar)
+    store: dict[float, str] = {}
+    computed: list[float] = []
+
+    class Stop(Exception):
+        pass
+
+    def cache(limit):
+        def run_cache(v, compute):
+            if v in store:
+                return json.loads(store[v])
+            if len(computed) == limit:
+                raise Stop
+            computed.append(v)
+            rec = compute()
+            store[v] = json.dumps({k: (None if isinstance(x, float) and x != x else x) for k, x in rec.items()})
+            return rec
+        return run_cache
+
+    with pytest.raises(Stop):
+        find_flutter(c, flow, "hlm4", 100, vstar_guess=c.vstar, run_cache=cache(2))
+    assert len(store) == 2
+    resumed = find_flutter(c, flow, "hlm4", 100, vstar_guess=c.vstar, run_cache=cache(1000))
+    assert resumed.flutter_speed_index == plain.flutter_speed_index
+    assert [r["vstar"] for r in resumed.runs] == [r["vstar"] for r in plain.runs]
+    assert len(computed) == len(plain.runs)  # each speed computed once over both calls

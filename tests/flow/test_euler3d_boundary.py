@@ -42,7 +42,7 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
 
     calls = []
 
-    def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run):
+    def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run, run_cache):
         calls.append((c.mach, c.structure["mu"], vstar_guess))
         v = 0.4 + (c.mach - 0.9)
         return types.SimpleNamespace(flutter_speed_index=v, flutter_frequency=0.42, status="ok",
