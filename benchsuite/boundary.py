@@ -44,6 +44,10 @@ def point_case(base: Case, point: BoundaryPoint) -> Case:
     return dataclasses.replace(base, **changes)
 
 
+def _without_response(run: dict) -> dict:
+    return {k: v for k, v in run.items() if k != "_response"}
+
+
 def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[BoundaryPoint], scheme: str,
                     n_per_period: int, periods: float, xtol: float, start: float | None,
                     config: Callable[[BoundaryPoint], dict]) -> list[dict]:
@@ -70,7 +74,8 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP,
                              xtol=xtol, on_run=lambda x: ctx.progress(
                                  f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
-                             run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)}, run))
+                             run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)},
+                                                               lambda: _without_response(run())))
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,

@@ -111,6 +111,11 @@ def _identify(resp) -> tuple[float, float]:
     return float(ident.growth_rate), float(ident.frequency)
 
 
+#: The keys of :func:`run_summary`: what a search's ``runs`` hold of each run.
+RUN_KEYS = ("vstar", "status", "reason", "growth_rate", "frequency", "steps", "fluid_solves", "startup_fluid_solves",
+            "pseudo_iterations", "wall_time_s", "cpu_time_s", "fluid_wall_time_s")
+
+
 def run_summary(resp, cpu: float) -> dict:
     """What a search (or a stability unit) keeps of one run: the identified mode, counters, timings."""
     g, w = _identify(resp)
@@ -253,7 +258,10 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     run_cache : callable, optional
         ``run_cache(vstar, compute) -> run`` returns the stored summary of the run at ``vstar`` or
         ``compute()``'s (and stores it): a search stopped part way resumes from its stored runs, which
-        lead it to the same speeds again (the search is deterministic given its runs).
+        lead it to the same speeds again (the search is deterministic given its runs).  ``compute()``
+        returns :func:`run_summary`'s keys, ``period`` and the run's
+        :class:`~benchsuite.simulate.Response` under ``_response`` (for a cache that keeps more of it;
+        never stored as it is).
 
     Returns
     -------
@@ -282,13 +290,13 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
                             qdot0=qdot0, registry=registry, divergence_factor=divergence_factor)
             if not runs:
                 first.append(resp)
-            return dict(run_summary(resp, time.process_time() - c0), period=resp.period)
+            return dict(run_summary(resp, time.process_time() - c0), period=resp.period, _response=resp)
 
-        run = dict(compute() if run_cache is None else run_cache(v, compute))
-        for k in ("reused", "unit_wall_time_s"):  # what a store adds to a record
-            run.pop(k, None)
-        period = run.pop("period")
-        run = {k: (math.nan if x is None and k in ("growth_rate", "frequency") else x) for k, x in run.items()}
+        got = compute() if run_cache is None else run_cache(v, compute)
+        period = got["period"]
+        # the run's summary, whatever else a cache kept beside it (NaN comes back from JSON as None)
+        run = {k: (math.nan if got[k] is None and k in ("growth_rate", "frequency") else got[k])
+               for k in RUN_KEYS if k in got}
         gr = run["growth_rate"]
         if run["status"] == "diverged" and not (gr > 0):
             gr = 1.0 / period

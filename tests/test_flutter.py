@@ -138,7 +138,8 @@ def test_a_search_stopped_part_way_resumes_from_its_stored_runs(tmp_path):
                 raise Stop
             computed.append(v)
             rec = compute()
-            store[v] = json.dumps({k: (None if isinstance(x, float) and x != x else x) for k, x in rec.items()})
+            store[v] = json.dumps({k: (None if isinstance(x, float) and x != x else x) for k, x in rec.items()
+                                   if k != "_response"})
             return rec
         return run_cache
 

@@ -342,11 +342,45 @@ def test_interrupted_sweep_resumes(tmp_path):
     store = ResultsStore(tmp_path / "run")
     with pytest.raises(KeyboardInterrupt):
         run_sweep(small_plan(), store, _InterruptAfter(5))
-    stored = list((tmp_path / "run").rglob("*.json"))
+    stored = [p for p in (tmp_path / "run").rglob("*.json") if p.parent.name != "flutter-run"]  # units, not runs
     assert len([p for p in stored if p.name != "sweep.json"]) == 5
     resumed = run_sweep(small_plan(), store, SerialExecutor())
     assert resumed.reused == 5 and resumed.computed == reference.total - 5
     assert table(resumed) == table(reference)
+
+
+def test_a_flutter_unit_stopped_part_way_resumes_from_its_runs(tmp_path, monkeypatch):
+    """A worker's flutter search keeps each run in the store (``runs``): stopped at its third run, the
+    unit computed again runs only the rest and gives the uninterrupted unit's root, runs and history
+    (the first run's, read back from the store)."""
+    import benchsuite.flutter as fl
+    from benchsuite.sweep import units
+    from benchsuite.sweep.plan import flutter_config
+
+    plan = small_plan(schemes=["hlm2"], n_per_period=[40])
+    cfg = flutter_config(plan, "hlm2", 40, plan["case_vstar"])
+    plain = units.execute_unit(cfg)
+    real, calls = fl.simulate, []
+
+    def stop_at_third(*a, **k):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("stopped")
+        return real(*a, **k)
+
+    monkeypatch.setattr(fl, "simulate", stop_at_third)
+    assert units.execute_unit(cfg, runs=str(tmp_path)).get("failed")
+    assert len(list(tmp_path.rglob("flutter-run/*.json"))) == 2
+    calls.clear()
+    monkeypatch.setattr(fl, "simulate", lambda *a, **k: (calls.append(1), real(*a, **k))[1])
+    resumed = units.execute_unit(cfg, runs=str(tmp_path))
+    a, b = plain["result"], resumed["result"]
+    assert b["flutter_speed_index"] == a["flutter_speed_index"] and len(calls) == len(a["runs"]) - 2
+    assert [r["vstar"] for r in b["runs"]] == [r["vstar"] for r in a["runs"]]
+    assert [r["growth_rate"] for r in b["runs"]] == [r["growth_rate"] for r in a["runs"]]
+    assert (b["dt"], b["period"], b["dof_names"]) == (a["dt"], a["period"], a["dof_names"])
+    for k in ("t", "q"):
+        assert (resumed["arrays"][k] == plain["arrays"][k]).all()
 
 
 def test_a_run_that_raises_is_a_recorded_failure(tmp_path, test_registry):

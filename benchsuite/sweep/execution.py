@@ -200,12 +200,15 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
                 suspects.append(k)
         executor.restart()
 
-    def submit(key: str) -> None:
-        fn = execute_unit
-        if getattr(executor, "kind", "") == "serial" and registry is not default_registry():
-            import functools
+    # local workers share this disk: their flutter searches keep each run in the store as it finishes
+    runs = str(store.root.resolve()) if getattr(executor, "kind", "") in ("serial", "process") else None
 
-            fn = functools.partial(execute_unit, registry=registry)
+    def submit(key: str) -> None:
+        import functools
+
+        fn = functools.partial(execute_unit, runs=runs)
+        if getattr(executor, "kind", "") == "serial" and registry is not default_registry():
+            fn = functools.partial(execute_unit, registry=registry, runs=runs)
         try:
             fut = executor.submit(fn, configs[key])
         except BrokenProcessPool:           # it broke between two submissions

@@ -54,14 +54,17 @@ def _scheme_info(cls) -> dict:
             "history": cls.history, "min_steps_per_period": cls.min_steps_per_period}
 
 
-def execute_unit(config: dict, registry=None) -> dict:
+def execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
     """Compute one unit; never raises for a failing run: returns ``{"failed": True, "error": ...}`` instead.
 
     Returns ``{"result": dict, "arrays": dict}`` for a unit that ran (a run that diverges is a result).
+    With ``runs`` (a store's root on a disk this worker shares with the sweep), a flutter search keeps
+    each run there as it finishes (kind ``flutter-run``: the unit's configuration and the run's ``vstar``,
+    its summary and its history), so a search stopped part way resumes from its runs.
     """
     limit_blas_threads(1)
     with _captured_warnings() as warnings:
-        out = _execute_unit(config, registry)
+        out = _execute_unit(config, registry, runs)
     if warnings:
         out["warnings"] = warnings
     return out
@@ -93,7 +96,41 @@ class _captured_warnings:
         return False
 
 
-def _execute_unit(config: dict, registry=None) -> dict:
+def _run_store(config: dict, runs: str):
+    """``(run_cache, first)``: the search's run cache in the store at ``runs`` and a function giving the
+    first run's ``(response-like, history)`` where the search did not run it itself (it was stored)."""
+    from types import SimpleNamespace
+
+    from benchsuite.store import CorruptResult, ResultsStore, provenance
+
+    store = ResultsStore(runs)
+    samples = config["history_samples_per_period"]
+
+    def key(v: float) -> dict:
+        return {**config, "kind": "flutter-run", "vstar": float(v)}
+
+    def run_cache(v: float, compute) -> dict:
+        try:
+            rec = store.load(key(v))
+        except CorruptResult:
+            rec = None
+        if rec is not None:
+            return dict(rec.result)
+        out = compute()
+        resp = out.pop("_response")
+        out.update(dof_names=list(resp.dof_names), dt=resp.dt)
+        store.save(key(v), out, _history(resp, samples), meta=provenance())
+        return out
+
+    def first(v: float):
+        rec = store.load(key(v))
+        r = rec.result
+        return SimpleNamespace(dof_names=r["dof_names"], dt=r["dt"], period=r["period"]), rec.arrays()
+
+    return run_cache, first
+
+
+def _execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
     from benchsuite.plugins import default_registry
     from benchsuite.simulate import flutter_frequency
 
@@ -105,14 +142,18 @@ def _execute_unit(config: dict, registry=None) -> dict:
         case = case_from_config(config["case"], config["solver"]["name"], guess)
         flow = _flow_for(config, case, reg)
         q0, qd0 = np.asarray(config["q0"], float), np.asarray(config["qdot0"], float)
+        arrays = None
         if config["kind"] == "flutter":
             s = config["search"]
+            run_cache, stored_first = _run_store(config, runs) if runs is not None else (None, None)
             found, first = flutter_search(case, flow, scheme_cls, config["n_per_period"], config["periods"], guess,
                                         step=s["step"], grow=s["grow"], vmin_factor=s["vmin_factor"],
                                         vmax_factor=s["vmax_factor"], xtol=s["xtol"], max_iter=s["max_iter"],
                                         q0=q0, qdot0=qd0, divergence_factor=config["divergence_factor"],
-                                        omega_ref=flutter_frequency(case, flow), registry=reg)
+                                        omega_ref=flutter_frequency(case, flow), registry=reg, run_cache=run_cache)
             res, resp = found.as_dict(), first
+            if resp is None:  # the first run came from the run store
+                resp, arrays = stored_first(found.runs[0]["vstar"])
         elif config["kind"] == "stability":
             from benchsuite.simulate import simulate
 
@@ -126,7 +167,7 @@ def _execute_unit(config: dict, registry=None) -> dict:
         res.update(scheme_info=_scheme_info(scheme_cls), dof_names=list(resp.dof_names), dt=resp.dt,
                    period=resp.period, unit_wall_time_s=time.perf_counter() - t0,
                    unit_cpu_time_s=time.process_time() - c0, worker_pid=os.getpid())
-        return {"result": res, "arrays": _history(resp, config["history_samples_per_period"])}
+        return {"result": res, "arrays": arrays if arrays is not None else _history(resp, config["history_samples_per_period"])}
     except Exception as exc:  # noqa: BLE001 - a run that raises is a recorded failure, not the sweep's end
         return {"failed": True, "error": f"{type(exc).__name__}: {exc}",
                 "traceback": "".join(traceback.format_exception(exc, limit=-8))}
