@@ -264,3 +264,26 @@ def test_orders_are_fitted_only_where_the_error_is_asymptotic():
     above = rows("above", [(40, 1.4e-5), (75, 6.0e-7), (100, 1.4e-7)])
     assert orders_asymptotic(above, 1e-8)["above"] is True
     assert orders_asymptotic(above, 1e-8, {"above": 4})["above"] is False
+
+
+@pytest.mark.parametrize("results, reports", [
+    ("reports/isogai-a/euler2d/units", "reports"),                       # Table 1 on euler2d
+    ("reports/pseudo-tol/bdf2/isogai-a/euler2d/units", "reports/pseudo-tol/bdf2"),
+    ("reports/pseudo-tol/bdf3/isogai-a/euler2d/units", "reports/pseudo-tol/bdf3"),
+])
+def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(results, reports, tmp_path, monkeypatch):
+    """Issue 20, item 6, for the sweep reports: ``benchsuite report`` on a checkout's committed units
+    rebuilds the committed flutter speeds digit for digit, computing nothing."""
+    import csv
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    _no_compute(monkeypatch)
+    assert main(["report", "--case", "isogai-a", "--solver", "euler2d", "--results", str(root / results),
+                 "--reports", str(tmp_path), "--json"]) == 0
+    def speeds(path):
+        return {(r["scheme"], r["n_per_period"]): (r["status"], r["flutter_speed_index"])
+                for r in csv.DictReader(path.open())}
+    built = speeds(tmp_path / "isogai-a" / "euler2d" / "convergence.csv")
+    committed = speeds(root / reports / "isogai-a" / "euler2d" / "convergence.csv")
+    assert built == committed and len(built) >= 3
