@@ -838,7 +838,7 @@ def test_transonic_dip_stores_reuses_and_continues_its_flutter_points(tmp_path, 
 
     calls = []
 
-    def fake_find(case, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run=None):
+    def fake_find(case, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run=None, run_cache=None):
         calls.append((case.mach, vstar_guess, n))
         v = boundary(case.mach)
         run = dict(vstar=v, growth_rate=0.0, frequency=0.95, status="ok", search_growth_rate=0.0, fluid_solves=430,
