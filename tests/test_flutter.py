@@ -42,7 +42,7 @@ def test_a_parasitic_modes_root_is_no_flutter_speed(monkeypatch):
     flutter mode grows is kept."""
     import types
 
-    from benchsuite import flutter
+    from benchsuite import flutter, search_runs
     from benchsuite.simulate import flutter_frequency
 
     c = resolve_case("typical-section")
@@ -61,7 +61,7 @@ def test_a_parasitic_modes_root_is_no_flutter_speed(monkeypatch):
         return lambda resp: (0.004, above_frequency) if resp.vstar > root else (-0.014, below_frequency)
 
     monkeypatch.setattr(flutter, "simulate", response)
-    monkeypatch.setattr(flutter, "_identify", fake(26.0 * wf))
+    monkeypatch.setattr(search_runs, "_identify", fake(26.0 * wf))
     for guess in (0.83, 0.3):  # from above and from below: the last point on either side of the root
         res = find_flutter(c, flow, "ealm4", 80, vstar_guess=guess)
         assert res.status == "unstable" and res.flutter_speed_index is None
@@ -71,7 +71,7 @@ def test_a_parasitic_modes_root_is_no_flutter_speed(monkeypatch):
         assert res.parasitic_frequency == pytest.approx(26.0 * wf)
     # the flutter mode growing above is flutter, whatever decays below (here a parasitic mode)
     for below in (0.75 * wf, 26.0 * wf):
-        monkeypatch.setattr(flutter, "_identify", fake(1.02 * wf, below))
+        monkeypatch.setattr(search_runs, "_identify", fake(1.02 * wf, below))
         res = find_flutter(c, flow, "ealm4", 80, vstar_guess=0.83)
         assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, rel=1e-5)
         assert res.parasitic_root is None and res.flutter_frequency == pytest.approx(1.02 * wf)

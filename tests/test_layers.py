@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
     "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
              "provenance", "progress"},
-    "runs": {"simulate", "analysis", "flutter", "boundary", "verification", "overrides", "convergence",
+    "runs": {"simulate", "analysis", "flutter", "search_runs", "boundary", "verification", "overrides", "convergence",
              "linear_stability", "pencil"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
     "cli": {"cli"},

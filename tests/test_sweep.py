@@ -123,7 +123,7 @@ def test_flutter_search_stops_refining_a_parasitic_root(monkeypatch):
 
     import numpy as np
 
-    from benchsuite import flutter as flutter_module
+    from benchsuite import flutter as flutter_module, search_runs
     from benchsuite import sweep
 
     root, omega = 0.4321, 1.0
@@ -135,7 +135,7 @@ def test_flutter_search_stops_refining_a_parasitic_root(monkeypatch):
 
     def runs_to_root(below, above):
         """``below``, ``above``: (growth rate, frequency) of the dominant mode on either side of the root."""
-        monkeypatch.setattr(flutter_module, "_identify", lambda resp: above if resp.vstar > root else below)
+        monkeypatch.setattr(search_runs, "_identify", lambda resp: above if resp.vstar > root else below)
         found, _ = flutter_search(None, None, None, 10, 1.0, 0.8, omega_ref=omega)
         res = found.as_dict()
         assert res["status"] == "ok"
