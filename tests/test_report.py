@@ -287,3 +287,23 @@ def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(result
     built = speeds(tmp_path / "isogai-a" / "euler2d" / "convergence.csv")
     committed = speeds(root / reports / "isogai-a" / "euler2d" / "convergence.csv")
     assert built == committed and len(built) >= 3
+
+
+def test_the_committed_stability_scan_rebuilds_from_its_committed_units(tmp_path, monkeypatch):
+    """Issue 20, item 6, for the stability scan: both limits of every scheme, as committed, from the
+    committed units (196 runs), computing nothing."""
+    import csv
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    _no_compute(monkeypatch)
+    assert main(["report", "--case", "isogai-a", "--solver", "euler2d", "--results",
+                 str(root / "reports/stability-scan/isogai-a/euler2d/units"), "--reports", str(tmp_path),
+                 "--json"]) == 0
+    def limits(path):
+        return {r["scheme"]: (r["stability_limit"], r["accuracy_limit"], r["stability_why_below"])
+                for r in csv.DictReader(path.open())}
+    built = limits(tmp_path / "isogai-a" / "euler2d" / "stability.csv")
+    committed = limits(root / "reports/stability-scan/isogai-a/euler2d/stability.csv")
+    assert built == committed and len(built) == 8
+    assert committed["hlm4"][:2] == ("39", "39.0") and committed["ca-rk"][0] == "67"
