@@ -98,3 +98,81 @@ def test_coalescence_pairs_the_flutter_branch_with_the_dominant_mode_above_it():
     assert c["next"]["frequency"] == 0.97 and abs(c["gap"] - 0.63) < 1e-12
     w = natural_frequencies(dict(generalized_stiffnesses=[4.0, 9.0], generalized_masses=[1.0, 1.0], omega_ref=2.0))
     assert w == [1.0, 1.5]
+
+
+def test_samples_of_the_highest_mode_are_the_paper_s():
+    """Zhang, Jiang & Ye (2007), sec. 6: their coupling step, N = 26 a flutter period (omega_f / omega_alpha
+    = 0.3912), samples the first torsion mode's period 10 times; the data's torsion mode is 40.35 Hz
+    against omega_alpha = 239.3 rad/s (1.0595)."""
+    from benchsuite_plugins.flow.euler3d.studies.schemes import samples_of_the_highest_mode
+
+    torsion = 40.35 * 2 * 3.141592653589793 / 239.3
+    assert samples_of_the_highest_mode(26, 0.3912, [0.25, torsion]) == pytest.approx(10.0, rel=0.05)
+    assert samples_of_the_highest_mode(52, 0.4225, [0.25, 2.5646, 1.0]) == pytest.approx(52 * 0.4225 / 2.5646)
+
+
+def test_deviation_of_a_phase_shifted_response_is_its_chord():
+    """cos(w t + phi) against cos(w t): the largest difference is 2 sin(phi / 2) exactly (to the
+    sampling of its peak); the
+    reference, sampled four times finer, is interpolated onto the run's instants; a weight scales both."""
+    import numpy as np
+
+    from benchsuite_plugins.flow.euler3d.studies.schemes import deviation
+
+    w, phi = 0.41, 0.05
+    tr = np.linspace(0.0, 8 * 2 * np.pi / w, 1601)
+    t = tr[::4]
+    ref = dict(t=list(tr), q=[list(np.cos(w * tr)), list(0 * tr)])
+    run = dict(t=list(t), q=[list(np.cos(w * t + phi)), list(0 * t)])
+    # 50 samples a period see the peak to 1 - cos(pi / 50) = 2e-3 (the spline's own error is far smaller)
+    assert deviation(run, ref, None) == pytest.approx(2 * np.sin(phi / 2), rel=2e-3)
+    assert deviation(run, ref, [3.0, 1.0]) == pytest.approx(2 * np.sin(phi / 2), rel=2e-3)
+    short = dict(t=list(t[:100]), q=[list(np.cos(w * t[:100])), list(0 * t[:100])])
+    assert deviation(short, ref, None) < 1e-6          # only the common span counts
+    ref_short = dict(t=list(tr[:401]), q=[list(np.cos(w * tr[:401])), list(0 * tr[:401])])  # a reference that stopped
+    exact = dict(t=list(t), q=[list(np.cos(w * t)), list(0 * t)])
+    assert deviation(exact, ref_short, None) < 1e-6
+
+
+def test_the_schemes_study_compares_each_run_with_the_reference(tmp_path, monkeypatch):
+    """The study end to end on synthetic histories (no CFD): the reference decays at the flutter branch;
+    a run with a phase lag deviates by its chord; one with a growing mode at 5.9 omega_alpha is flagged
+    parasitic, nearest the highest mode; a bad pair is one clear error."""
+    import csv
+
+    import numpy as np
+
+    import benchsuite.simulate
+    from benchsuite.errors import BenchsuiteError
+    from benchsuite.plugins import default_registry
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler3d.studies import responses
+
+    def fake(case, flow, scheme, v, n, periods):
+        w = case.flutter_frequency
+        t = np.arange(int(periods * n) + 1) * (2 * np.pi / w / n)
+        q1 = 0.01 * np.exp(-0.004 * t) * np.cos(w * t + (0.05 if scheme == "ia-rk" else 0.0))
+        if scheme == "ealm2":
+            q1 = q1 + 1e-4 * np.exp(0.02 * t) * np.cos(5.9 * t)
+        q = [q1, 0.3 * q1, 1e-3 * q1, 1e-4 * q1]
+        return dict(vstar=v, status="ok", reason="", steps=len(t) - 1, fluid_solves=len(t) - 1,
+                    pseudo_iterations=20 * (len(t) - 1), wall_time_s=1.0, mesh="coarse", t=list(t),
+                    q=[list(x) for x in q])
+
+    monkeypatch.setattr(benchsuite.simulate, "make_solver", lambda *a, **k: None)
+    monkeypatch.setattr(responses, "response_run", fake)
+    study = default_registry().study("euler3d-schemes")
+    _, ctx = run_study(study, tmp_path, options={"runs": "ia-rk:35,ealm2:83,hlm4:52", "reference": "hlm4:208"},
+                       quiet=True)
+    assert ctx.computed == 4
+    rows = {r["scheme"] + r["role"]: r for r in csv.DictReader((tmp_path / study.out / "schemes.csv").open())}
+    assert float(rows["hlm4run"]["deviation"]) < 1e-5 and rows["hlm4run"]["growing_frequency"] == ""
+    assert float(rows["ia-rkrun"]["deviation"]) == pytest.approx(2 * np.sin(0.025), rel=0.02)
+    assert float(rows["hlm4reference"]["branch_growth"]) == pytest.approx(-0.004, abs=1e-6)
+    assert float(rows["ealm2run"]["growing_frequency"]) == pytest.approx(5.9, rel=1e-3)
+    assert rows["ealm2run"]["growing_parasitic"] == "True" and rows["ealm2run"]["growing_nearest_mode"] == "4"
+    assert (tmp_path / study.out / "schemes.png").stat().st_size > 10_000
+    assert "| ealm2 | 83 |" in (tmp_path / study.out / "schemes.md").read_text()
+    for bad in ("hlm4", "hlm4:x", "nope:40", "hlm4:1"):
+        with pytest.raises(BenchsuiteError):      # the CLI's exit 2, before any run
+            run_study(study, tmp_path, options={"runs": bad}, quiet=True)

@@ -30,7 +30,7 @@ import numpy as np
 from benchsuite.api import Setting
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "response_unit_config", "run",
+__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "response_run", "response_unit_config", "run",
            "significant_modes"]
 
 FIGURE = "responses.png"
@@ -62,7 +62,7 @@ def flutter_branch(modes: list[dict], frequency: float, span: float) -> dict | N
     return max(near, key=envelope) if near else None
 
 
-def _response(case, flow, scheme, v, n_per_period, periods) -> dict:
+def response_run(case, flow, scheme, v, n_per_period, periods) -> dict:
     """One run: its status, cost and four modal histories (the identification is the report's)."""
     from benchsuite.simulate import simulate
 
@@ -145,7 +145,7 @@ def run(ctx: StudyContext) -> dict:
     def response(v: float) -> dict:
         if not flows:
             flows.append(make_solver(case, "euler3d"))
-        return _response(case, flows[0], scheme, v, n_per_period, periods)
+        return response_run(case, flows[0], scheme, v, n_per_period, periods)
 
     runs = []
     for v in floats(o["vstars"], "vstars"):
