@@ -21,11 +21,18 @@ from typing import Callable
 from benchsuite.api import Case
 from benchsuite.study import StudyContext
 
-__all__ = ["SEARCH", "BoundaryPoint", "point_case", "search_boundary"]
+__all__ = ["SEARCH", "BoundaryPoint", "point_case", "search_boundary", "search_name"]
 
-#: What a unit computed by these searches records as ``search``.
-SEARCH = "benchsuite.flutter.find_flutter (secant refinement, parasitic-mode rules), step 0.1"
 FIRST_STEP = 0.1  # the first relative bracketing step: a root may move by a third from one Mach number to the next
+
+
+def search_name(first_step: float = FIRST_STEP) -> str:
+    """What a unit computed by these searches records as ``search``."""
+    return f"benchsuite.flutter.find_flutter (secant refinement, parasitic-mode rules), step {first_step:g}"
+
+
+#: The default search's record (what the committed units name).
+SEARCH = search_name()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,11 +57,13 @@ def _without_response(run: dict) -> dict:
 
 def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[BoundaryPoint], scheme: str,
                     n_per_period: int, periods: float, xtol: float, start: float | None,
-                    config: Callable[[BoundaryPoint], dict]) -> list[dict]:
+                    config: Callable[[BoundaryPoint], dict], first_step: float = FIRST_STEP) -> list[dict]:
     """The flutter point of each of ``points`` (module notes), as the stored records: ``mach``,
     ``flutter_speed_index``, ``flutter_frequency``, ``status``, ``start``, ``runs``, ``steady`` (the
     solver's steady start-up), ``wall_time_s``, ``search``, ``commit`` (and ``mu`` where the point
-    names one), plus the context's ``reused``."""
+    names one), plus the context's ``reused``.  ``first_step``: the first relative bracketing step of
+    every search (a start close to the root wants a small one); like the start, not in a unit's
+    configuration."""
     from benchsuite.flutter import find_flutter
     from benchsuite.simulate import make_solver, reference_flutter
 
@@ -71,7 +80,7 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             t0 = time.perf_counter()
             where = f"M {p.mach:g}" + (f", mu {p.mu:g}" if p.mu is not None else "")
             cfg = config(p)
-            r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=FIRST_STEP,
+            r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=first_step,
                              xtol=xtol, on_run=lambda x: ctx.progress(
                                  f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
                              run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)},
@@ -79,7 +88,7 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,
-                       search=SEARCH, commit=ctx.commit)
+                       search=search_name(first_step), commit=ctx.commit)
             if p.mu is not None:
                 rec["mu"] = float(p.mu)
             return rec

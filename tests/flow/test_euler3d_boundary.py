@@ -40,10 +40,11 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     import benchsuite.simulate as simulate
     from benchsuite.validate import run_study
 
-    calls = []
+    calls, steps = [], []
 
     def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run, run_cache):
         calls.append((c.mach, c.structure["mu"], vstar_guess))
+        steps.append(step)
         v = 0.4 + (c.mach - 0.9)
         return types.SimpleNamespace(flutter_speed_index=v, flutter_frequency=0.42, status="ok",
                                      runs=[dict(vstar=v, growth_rate=0.0, frequency=0.42)])
@@ -65,3 +66,10 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     assert (tmp_path / study.out / "boundary.png").exists() and ctx.computed == 4
     again, ctx2 = run_study(study, tmp_path, {"machs": "0.901,0.499,0.954,0.678", "start": 0.38}, quiet=True)
     assert ctx2.computed == 0 and ctx2.reused == 4 and len(calls) == 4
+    # a start near the root wants a small first step: not part of a point's key, but its record says it
+    run_study(study, tmp_path, {"machs": "0.96", "start": 0.38, "first_step": 0.02}, quiet=True)
+    assert steps == [0.1] * 4 + [0.02]
+    import json
+    searches = sorted(json.loads(p.read_text())["result"]["search"].rpartition(", ")[2]
+                      for p in (tmp_path / study.out / "units" / "flutter").glob("*.json"))
+    assert searches == ["step 0.02"] + ["step 0.1"] * 4

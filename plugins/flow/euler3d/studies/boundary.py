@@ -79,7 +79,8 @@ def run(ctx: StudyContext) -> dict:
     periods = float(o["periods"] or case.periods)
     points = boundary_points(case, floats(o["machs"], "machs"), o["mass_ratio"])
     recs = search_boundary(ctx, case, "euler3d", points, scheme, n_per_period, periods, xtol, o["start"] or None,
-                           lambda p: boundary_config(case, p, scheme, n_per_period, periods, xtol))
+                           lambda p: boundary_config(case, p, scheme, n_per_period, periods, xtol),
+                           first_step=float(o["first_step"]))
     rows = _rows(case, recs)
     _write(ctx, case, rows, scheme, n_per_period, periods, xtol, o["mass_ratio"])
     return {"points": [{k: r[k] for k in ("mach", "mu", "vstar", "frequency", "status")} for r in rows]}
@@ -192,4 +193,6 @@ STUDY = Study(
              "n_per_period": Setting(50, "steps per reference flutter period"),
              "periods": Setting(0.0, "reference flutter periods a run (0: the case's)"),
              "xtol": Setting(1e-3, "relative tolerance of each search's root"),
-             "start": Setting(0.0, "the first search's starting V* (0: the case's)")})
+             "start": Setting(0.0, "the first search's starting V* (0: the case's)"),
+             "first_step": Setting(0.1, "each search's first relative bracketing step (smaller for a start near "
+                                        "the root)")})
