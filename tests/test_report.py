@@ -270,6 +270,7 @@ def test_orders_are_fitted_only_where_the_error_is_asymptotic():
     ("reports/isogai-a/euler2d/units", "reports"),                       # Table 1 on euler2d
     ("reports/pseudo-tol/bdf2/isogai-a/euler2d/units", "reports/pseudo-tol/bdf2"),
     ("reports/pseudo-tol/bdf3/isogai-a/euler2d/units", "reports/pseudo-tol/bdf3"),
+    ("reports/pseudo-tol/0.1/isogai-a/euler2d/units", "reports/pseudo-tol/0.1"),
 ])
 def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(results, reports, tmp_path, monkeypatch):
     """Issue 20, item 6, for the sweep reports: ``benchsuite report`` on a checkout's committed units
