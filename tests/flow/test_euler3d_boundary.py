@@ -73,3 +73,61 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     searches = sorted(json.loads(p.read_text())["result"]["search"].rpartition(", ")[2]
                       for p in (tmp_path / study.out / "units" / "flutter").glob("*.json"))
     assert searches == ["step 0.02"] + ["step 0.1"] * 4
+
+
+def test_another_mesh_level_searches_there_and_reports_beside_the_coarse_one(case, monkeypatch, tmp_path):
+    """``--set mesh=medium``: the solver is made on the medium level, the units' settings (so their keys)
+    say so, and the report goes to ``medium/boundary.*`` without touching the coarse report."""
+    import benchsuite.flutter as flutter
+    import benchsuite.simulate as simulate
+    from benchsuite.validate import run_study
+
+    meshes = []
+
+    def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run, run_cache):
+        return types.SimpleNamespace(flutter_speed_index=0.39, flutter_frequency=0.42, status="ok", runs=[])
+
+    monkeypatch.setattr(flutter, "find_flutter", fake_search)
+    monkeypatch.setattr(simulate, "make_solver", lambda c, name: meshes.append(
+        c.solver_settings["euler3d"].get("mesh", "coarse")) or types.SimpleNamespace(steady_info={}))
+    study = default_registry().study("euler3d-boundary")
+    run_study(study, tmp_path, {"machs": "0.901", "start": 0.38}, quiet=True)
+    _, ctx = run_study(study, tmp_path, {"machs": "0.901", "mesh": "medium", "start": 0.38}, quiet=True)
+    assert meshes == ["coarse", "medium"] and ctx.computed == 1      # a medium point is a unit of its own
+    out = tmp_path / study.out
+    assert "mesh medium" in (out / "medium" / "boundary.md").read_text()
+    assert "mesh coarse" in (out / "boundary.md").read_text() and (out / "medium" / "boundary.png").exists()
+    import json
+    settings = sorted(json.loads(p.read_text())["config"]["settings"]["mesh"] for p in (out / "units" / "flutter").glob("*.json"))
+    assert settings == ["coarse", "medium"]
+    _, same = run_study(study, tmp_path, {"machs": "0.901", "mesh": "coarse", "start": 0.38}, quiet=True)  # the case's own level
+    assert same.computed == 0
+    with pytest.raises(SettingsError, match="option 'mesh'"):
+        run_study(study, tmp_path, {"machs": "0.901", "mesh": "finest"}, quiet=True)
+
+
+def test_the_committed_boundary_report_is_rebuilt_from_its_committed_units(case, tmp_path):
+    """The committed ``reports/agard445.6/euler3d/boundary/`` rebuilds from its committed units with
+    nothing computed, at the Mach numbers those units hold, and its table's rows are the committed
+    report's, string for string (a change of a unit's key or of the report's arithmetic shows here)."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from benchsuite.validate import run_study
+
+    study = default_registry().study("euler3d-boundary")
+    committed = Path(__file__).resolve().parents[2] / "reports" / study.out
+    recs = [json.loads(p.read_text()) for p in (committed / "units" / "flutter").glob("*.json")]
+    coarse = sorted(r["result"]["mach"] for r in recs if r["config"]["settings"]["mesh"] == "coarse")
+    assert 0.901 in coarse, "the M 0.901 point's unit is missing"
+    assert max(p.stat().st_size for p in (committed / "units").rglob("*.json")) < 1_000_000
+    shutil.copytree(committed / "units", tmp_path / study.out / "units")
+    _, ctx = run_study(study, tmp_path, {"machs": ",".join(f"{m:g}" for m in coarse)}, quiet=True)
+    assert ctx.computed == 0 and ctx.reused == len(coarse)
+
+    def rows(path):
+        return [line.replace(" (reused)", "") for line in path.read_text().splitlines() if line.startswith("| 0.")]
+
+    assert rows(tmp_path / study.out / "boundary.md") == rows(committed / "boundary.md")
+    assert len(rows(committed / "boundary.md")) == len(coarse)

@@ -9,10 +9,12 @@ the case's reference flutter period over ``n_per_period`` at every point.  Write
 ``boundary.csv`` and ``boundary.png``: V*_f and omega_f / omega_alpha beside the experiment's (Yates
 1987), their differences, and the flutter point in metres per second and hertz.
 
-A search takes some four to eight runs of ``periods`` reference periods (about 18 min a run of 8
-periods at N = 50 on the coarse mesh on this machine's two cores: an estimate from the responses
-study's runs), so a point is one to two and a half hours: run one Mach number a process
-(``--set machs=0.954``) and commit its unit; a last call with all of them only writes the report.
+A search takes some three to six runs of ``periods`` reference periods (measured: 791 s a run of 8
+periods at N = 50 on the coarse mesh alone on this machine's two cores, the M 0.901 search 3 runs in
+2541 s), so a point is one to two hours: run one or two Mach numbers a process (``--set
+machs=0.901,0.954``: the stored 0.901 seeds 0.954) and commit the units; a last call with all of them
+only writes the report.  ``--set mesh=medium`` searches on another mesh level (some eight times the
+cost a run) and writes ``medium/boundary.*`` beside the coarse report, from the same unit store.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "boundary_config", "boundary_points", "run"]
+__all__ = ["STUDY", "boundary_config", "boundary_points", "run", "with_mesh"]
 
 VERSION = "euler3d-boundary-1"
 
@@ -75,6 +77,7 @@ def run(ctx: StudyContext) -> dict:
 
     o = ctx.options
     case = resolve_case(o["case"])
+    case, prefix = with_mesh(case, o["mesh"])
     scheme, n_per_period, xtol = o["scheme"], int(o["n_per_period"]), float(o["xtol"])
     periods = float(o["periods"] or case.periods)
     points = boundary_points(case, floats(o["machs"], "machs"), o["mass_ratio"])
@@ -82,8 +85,25 @@ def run(ctx: StudyContext) -> dict:
                            lambda p: boundary_config(case, p, scheme, n_per_period, periods, xtol),
                            first_step=float(o["first_step"]))
     rows = _rows(case, recs)
-    _write(ctx, case, rows, scheme, n_per_period, periods, xtol, o["mass_ratio"])
+    _write(ctx, case, rows, scheme, n_per_period, periods, xtol, o["mass_ratio"], prefix)
     return {"points": [{k: r[k] for k in ("mach", "mu", "vstar", "frequency", "status")} for r in rows]}
+
+
+def with_mesh(case, mesh: str):
+    """The case on euler3d's mesh level ``mesh`` ('': its own) and the report's folder prefix: '' for the
+    case's own level, ``<level>/`` for another, so that a medium-mesh search writes beside the coarse
+    report rather than over it (the units stay in one store: the level is in their settings, hence keys)."""
+    import dataclasses
+
+    from benchsuite_plugins.flow.euler3d.mesh import LEVELS
+
+    own = case.solver_settings.get("euler3d", {}).get("mesh", "coarse")
+    if not mesh or mesh == own:
+        return case, ""
+    if mesh not in LEVELS:
+        raise SettingsError(f"option 'mesh': one of {', '.join(LEVELS)}, got {mesh!r}")
+    settings = {**case.solver_settings, "euler3d": {**case.solver_settings.get("euler3d", {}), "mesh": mesh}}
+    return dataclasses.replace(case, solver_settings=settings), f"{mesh}/"
 
 
 def _rows(case, recs: list[dict]) -> list[dict]:
@@ -118,14 +138,15 @@ def _num(x, spec: str) -> str:
     return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else format(x, spec)
 
 
-def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, periods, xtol, mass_ratio) -> None:
+def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, periods, xtol, mass_ratio,
+           prefix: str = "") -> None:
     csv = ["mach,mu,flutter_speed_index,frequency_ratio,speed_m_s,frequency_hz,status,runs,wall_time_s,"
            "experiment_flutter_speed_index,experiment_frequency_ratio"]
     csv += [",".join([f"{r['mach']:g}", f"{r['mu']:g}", _num(r["vstar"], ".6g"), _num(r["frequency"], ".6g"),
                       _num(r.get("speed_m_s"), ".5g"), _num(r.get("frequency_hz"), ".5g"), r["status"],
                       str(r["runs"]), f"{r['wall_time_s']:.0f}", _num(r["exp_vstar"], "g"),
                       _num(r["exp_frequency"], "g")]).replace("—", "") for r in rows]
-    ctx.write_text("boundary.csv", "\n".join(csv) + "\n")
+    ctx.write_text(f"{prefix}boundary.csv", "\n".join(csv) + "\n")
     mesh = case.solver_settings.get("euler3d", {}).get("mesh", "coarse")
     md = [*ctx.header(f"{case.name} on `euler3d`: the flutter boundary across the Mach number"),
           f"- Case: {case.title}",
@@ -153,11 +174,11 @@ def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, peri
            "M 0.9 and beyond: the Euler equations lack the boundary layer, whose displacement weakens the shock and "
            "moves it forward; how much of a difference is that and how much the grid, the same search on the "
            "medium mesh says.", ""]
-    ctx.write_text("boundary.md", "\n".join(md))
-    _figure(ctx, case, rows, scheme, n_per_period, mesh)
+    ctx.write_text(f"{prefix}boundary.md", "\n".join(md))
+    _figure(ctx, case, rows, scheme, n_per_period, mesh, prefix)
 
 
-def _figure(ctx, case, rows, scheme, n_per_period, mesh) -> None:
+def _figure(ctx, case, rows, scheme, n_per_period, mesh, prefix) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -179,15 +200,17 @@ def _figure(ctx, case, rows, scheme, n_per_period, mesh) -> None:
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=8)
-    ctx.save_figure(fig, "boundary.png", f"{case.name}: flutter boundary on euler3d ({mesh} mesh), N = {n_per_period}")
+    ctx.save_figure(fig, f"{prefix}boundary.png", f"{case.name}: flutter boundary on euler3d ({mesh} mesh), N = {n_per_period}")
 
 
 STUDY = Study(
     name="euler3d-boundary", description="the wing's flutter boundary across the experiment's Mach numbers on euler3d",
     run=run, out="agard445.6/euler3d/boundary", solver="euler3d",
-    cost="1-2.5 h a Mach number on the coarse mesh (an estimate: 4-8 runs of about 18 min)",
+    cost="1-2 h a Mach number on the coarse mesh (3-6 runs of about 13 min; M 0.901: 3 runs, 42 min)",
     options={"case": Setting("agard445.6", "case name or TOML path (the report folder stays the study's)"),
              "machs": Setting("0.901,0.954,0.960,0.678,0.499", "comma-separated Mach numbers, in search order"),
+             "mesh": Setting("", "euler3d's mesh level ('': the case's); another level's report goes to "
+                                 "<level>/boundary.*"),
              "mass_ratio": Setting("published", "each point's published mass ratio, or the case's", ("published", "case")),
              "scheme": Setting("hlm4", "coupling scheme"),
              "n_per_period": Setting(50, "steps per reference flutter period"),
