@@ -88,6 +88,11 @@ def test_published_limits_are_printed_beside_the_measured_ones(stored, tmp_path)
             if line.startswith("| hlm2 ") or line.startswith("| ealm4 ")}
     assert rows == {"hlm2": "about 30", "ealm4": "—"}
     assert "as a paper states it" in md
+    # where the limits come from another source than the table's, and statements the header prints
+    plan = {**plan, "published": {**plan["published"], "stability_source": "its Fig. 11", "notes": ["dt is N = 26"]}}
+    report.write_reports(report.collect(dataclasses.replace(out.analysis, plan=plan)), tmp_path)
+    md = (tmp_path / CASE / "theodorsen" / "report.md").read_text()
+    assert "as its Fig. 11 states it" in md and "- Published: dt is N = 26" in md.split("## ")[0]
 
 
 def test_against_a_case_file_reference_the_report_adds_the_solvers_own_convergence(stored, tmp_path):
@@ -308,3 +313,46 @@ def test_the_committed_stability_scan_rebuilds_from_its_committed_units(tmp_path
     committed = limits(root / "reports/stability-scan/isogai-a/euler2d/stability.csv")
     assert built == committed and len(built) == 8
     assert committed["hlm4"][:2] == ("39", "39.0") and committed["ca-rk"][0] == "67"
+
+
+def test_cost_per_flutter_period_counts_solves_pseudo_iterations_and_cpu(stored, tmp_path):
+    """Issue 17's cost table: per flutter period, fluid solves (the start-up's left out), the flow's
+    pseudo-iterations and CPU seconds, each the median a step over a search's bounded runs times N.
+    The expected values are computed here from the runs by hand; a record given pseudo-iterations
+    (the linear model iterates none) shows them in the report's per-period table."""
+    import copy
+    import dataclasses
+
+    from benchsuite.report.rows import cost_rows
+    from benchsuite.store import Record
+
+    root, out = stored
+    an = out.analysis
+    flutter = {}
+    for (s, n), (cfg, rec) in an.flutter.items():
+        result = copy.deepcopy(rec.result)
+        for k, run in enumerate(result["runs"]):
+            run["pseudo_iterations"] = (7 + k) * run["steps"] if s == "hlm2" else 0
+        flutter[(s, n)] = (cfg, dataclasses.replace(rec, result=result) if isinstance(rec, Record) else rec)
+    data = report.collect(dataclasses.replace(an, flutter=flutter))
+    rows = {(r["scheme"], r["n_per_period"]): r for r in cost_rows(data)}
+    for (s, n), (cfg, rec) in flutter.items():
+        ok = [x for x in rec.result["runs"] if x["status"] == "ok" and x["steps"] > 0 and x["fluid_solves"] > 0]
+        solves = sorted((x["fluid_solves"] - x["startup_fluid_solves"]) / x["steps"] for x in ok)
+        cpu = sorted(x["cpu_time_s"] / x["steps"] for x in ok)
+        mid = len(ok) // 2
+        med = (lambda v: v[mid] if len(v) % 2 else 0.5 * (v[mid - 1] + v[mid]))
+        r = rows[(s, n)]
+        assert r["fluid_solves_per_period"] == pytest.approx(med(solves) * n)
+        assert r["cpu_time_per_period_s"] == pytest.approx(med(cpu) * n)
+        if s == "hlm2":
+            assert r["pseudo_iterations_per_period"] == pytest.approx(med(sorted(x["pseudo_iterations"] / x["steps"] for x in ok)) * n)
+        else:
+            assert r["pseudo_iterations_per_period"] is None
+    report.write_reports(data, tmp_path)
+    md = (tmp_path / CASE / "theodorsen" / "report.md").read_text()
+    assert "Per flutter period (fluid solves / pseudo-iterations / CPU s" in md
+    line = next(x for x in md.splitlines() if x.startswith("| hlm2 |") and " / " in x)
+    r = rows[("hlm2", 20)]
+    assert line.split("|")[2].strip() == (f"{r['fluid_solves_per_period']:.0f} / {r['pseudo_iterations_per_period']:.0f} / "
+                                          f"{r['cpu_time_per_period_s']:.3g}")

@@ -35,3 +35,25 @@ def test_malformed_flutter_points_are_one_clear_error(tmp_path, extra, needle):
     with pytest.raises(CaseFileError, match="flutter_points") as err:
         load_case(_case(tmp_path, extra))
     assert needle in str(err.value) and "pts.toml" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_published_notes_and_the_limits_source_are_read_and_checked(tmp_path):
+    """``notes`` (statements a sweep report prints) and ``stability_source`` (where the limits come from,
+    when that is not the table's ``source``): read as given, anything else one clear error."""
+    text = 'stability_source = "Figs. 10-11"\nnotes = ["dt = 0.002 s is N = 26"]\n'
+    c = load_case(_case(tmp_path, text))
+    assert c.published["notes"] == ["dt = 0.002 s is N = 26"] and c.published["stability_source"] == "Figs. 10-11"
+    with pytest.raises(CaseFileError, match="'notes' should be a list of strings"):
+        load_case(_case(tmp_path, "notes = [1]\n"))
+    with pytest.raises(CaseFileError, match="'stability_source' should be a string"):
+        load_case(_case(tmp_path, "stability_source = 2\n"))
+
+
+def test_the_agard_case_quotes_the_paper_s_wing_statements():
+    """The paper's statements on the wing (Zhang, Jiang & Ye 2007, sec. 5, Figs. 10-11) beside the
+    experiment's table: the N their figures show stable bracket each scheme's limit."""
+    c = load_case(case_dir() / "agard445.6.toml")
+    lim = c.published["stability_limits"]
+    assert set(lim) == {"ca-rk", "ia-rk", "hlm2", "hlm4", "ealm2", "ealm4"}
+    assert "stable at 35" in lim["ia-rk"] and "unstable at 26" in lim["hlm2"] and "unstable at 52" in lim["ealm2"]
+    assert any("N = 26" in n for n in c.published["notes"]) and "Figs. 10" in c.published["stability_source"]

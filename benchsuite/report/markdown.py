@@ -101,6 +101,7 @@ def _header(data: SweepData, command: str) -> list[str]:
         f"- Plan: schemes {', '.join(plan['schemes'])}; N = {', '.join(map(str, plan['n_per_period']))}; "
         + _plan_runs(data) + f"solver settings {plan['solver']['settings']}; "
         f"dt = T_f / N with ω_f = {data.analysis.omega_ref:.6g}",
+        *[f"- Published: {note}" for note in (plan.get("published") or {}).get("notes", [])],
         "",
     ]
 
@@ -116,6 +117,26 @@ def _plan_runs(data: SweepData) -> str:
     if "stability" in plan["tables"]:
         out += f"stability runs of {plan['stability']['periods']:g} periods; "
     return out
+
+
+def _per_period_table(by: dict, schemes: list[str], ns: list[int]) -> list[str]:
+    """Per flutter period, each scheme and N: fluid solves, the flow solver's pseudo-iterations (where it
+    iterates) and CPU seconds, the measure of cost that the machine's load does not move."""
+    pseudo = any(r["pseudo_iterations_per_period"] for r in by.values())
+
+    def cell(r: dict | None) -> str:
+        if r is None or r["fluid_solves_per_period"] is None:
+            return "—"
+        parts = [fmt(r["fluid_solves_per_period"], ".0f")]
+        if pseudo:
+            parts.append(fmt(r["pseudo_iterations_per_period"], ".0f"))
+        return " / ".join(parts + [fmt(r["cpu_time_per_period_s"], ".3g")])
+
+    what = "fluid solves / pseudo-iterations / CPU s" if pseudo else "fluid solves / CPU s"
+    return [f"Per flutter period ({what}; medians a step over the search's bounded runs, times N, without the "
+            "start-up's solves):", "",
+            markdown_table(["scheme"] + [f"N={n}" for n in ns], [[s] + [cell(by.get((s, n))) for n in ns] for s in schemes]),
+            ""]
 
 
 def write_reports(data: SweepData, reports_root: str | Path, command: str | None = None) -> list[Path]:
@@ -240,6 +261,7 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                f"CPU time of {REPORT_PERIODS:g} flutter periods in seconds (the worker's own CPU time, which other "
                "load on the machine does not inflate as it does wall time):", "",
                markdown_table(["scheme"] + [f"N={n}" for n in ns], cpu_body), "",
+               *_per_period_table(by, schemes, ns),
                "![accuracy against cost](accuracy_cost.png)", ""]
         files.append(_csv(out / "cost.csv", t["cost"]))
     if "convergence" in plan["tables"]:

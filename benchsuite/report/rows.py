@@ -104,11 +104,14 @@ def stability_run_rows(data: SweepData) -> list[dict]:
 
 
 def cost_rows(data: SweepData) -> list[dict]:
-    """Per scheme and N: wall and CPU time of 20 flutter periods, fluid solves a step, time per fluid solve.
+    """Per scheme and N: wall and CPU time of 20 flutter periods, fluid solves a step, time per fluid solve,
+    and per flutter period the fluid solves, the flow solver's pseudo-iterations and the CPU seconds.
 
     Times are medians over the flutter search's runs that did not diverge, per step, times ``20 N``
     steps; time per fluid solve is the coupled wall time of a run over its fluid solves, and the flow
-    solver's own share (``fluid_time_per_solve_us``).
+    solver's own share (``fluid_time_per_solve_us``).  Per flutter period: the same medians per step
+    times ``N`` (fluid solves without the start-up's; pseudo-iterations ``None`` for a flow solver that
+    iterates none, as a linear model).
     """
     rows = []
     for (scheme, n), (cfg, rec) in data.analysis.flutter.items():
@@ -116,7 +119,8 @@ def cost_rows(data: SweepData) -> list[dict]:
         row: dict[str, Any] = {"scheme": scheme, "n_per_period": n, "family": None, "fluid_solves_per_step": None,
                                "wall_time_20_periods_s": None, "cpu_time_20_periods_s": None,
                                "time_per_fluid_solve_us": None, "fluid_time_per_solve_us": None,
-                               "measured_fluid_solves_per_step": None, "runs_timed": 0}
+                               "measured_fluid_solves_per_step": None, "fluid_solves_per_period": None,
+                               "pseudo_iterations_per_period": None, "cpu_time_per_period_s": None, "runs_timed": 0}
         if r is not None:
             info = r.result.get("scheme_info", {})
             row["family"] = info.get("family")
@@ -130,6 +134,11 @@ def cost_rows(data: SweepData) -> list[dict]:
                 row["fluid_time_per_solve_us"] = float(np.median([x["fluid_wall_time_s"] / x["fluid_solves"] for x in ok])) * 1e6
                 row["measured_fluid_solves_per_step"] = float(np.median(
                     [(x["fluid_solves"] - x.get("startup_fluid_solves", 0)) / x["steps"] for x in ok]))
+                row["fluid_solves_per_period"] = row["measured_fluid_solves_per_step"] * n
+                row["cpu_time_per_period_s"] = row["cpu_time_20_periods_s"] / REPORT_PERIODS
+                pseudo = [x["pseudo_iterations"] / x["steps"] for x in ok if x.get("pseudo_iterations")]
+                if pseudo:
+                    row["pseudo_iterations_per_period"] = float(np.median(pseudo)) * n
                 row["runs_timed"] = len(ok)
         rows.append(row)
     return rows

@@ -83,7 +83,8 @@ def published_limits(plan: dict) -> tuple[dict, list[str], list[str]]:
     if not limits:
         return {}, [], []
     return (dict(limits), ["published"],
-            [f"`published`: the smallest stable N as {pub.get('source', 'the case file')} states it (quoted from "
+            [f"`published`: the smallest stable N as {pub.get('stability_source') or pub.get('source', 'the case file')} "
+             f"states it (quoted from "
              f"the case file's `[published]` table; a different flow solver and mesh, so a comparison of trends, "
              f"not a check of digits).", ""])
 

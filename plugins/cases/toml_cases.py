@@ -17,7 +17,9 @@ Format (see ``cases/typical-section.toml``)::
     [reference.<name>]                # reference flutter point of one flow solver: flutter_speed_index,
                                       # flutter_frequency (omega_f / omega_ref), source
     [published]                       # what a publication reports, for the reports to print beside
-                                      # benchsuite's results: source, [published.stability_limits]
+                                      # benchsuite's results: source, notes (a list of statements a
+                                      # sweep report prints), stability_source (where the limits come
+                                      # from, if not the source), [published.stability_limits]
                                       # (scheme = "smallest stable N as the text states it"),
                                       # [[published.flutter_points]] (an experiment's flutter points:
                                       # mach, mu, flutter_speed_index, frequency_ratio = omega_f /
@@ -114,18 +116,22 @@ FLUTTER_POINT_OPTIONAL = ("density", "speed", "source")
 
 def _published(path, table: dict) -> dict:
     for key, value in table.items():
-        if key == "source":
+        if key in ("source", "stability_source"):
             ok = isinstance(value, str)
+        elif key == "notes":
+            ok = isinstance(value, list) and all(isinstance(v, str) for v in value)
         elif key == "stability_limits":
             ok = isinstance(value, dict) and all(isinstance(v, str) for v in value.values())
         elif key == "flutter_points":
             _flutter_points(path, value)
             continue
         else:
-            raise CaseFileError(f"{path}: [published] unknown key {key!r} (source, stability_limits, flutter_points)")
+            raise CaseFileError(f"{path}: [published] unknown key {key!r} (source, stability_source, notes, "
+                                "stability_limits, flutter_points)")
         if not ok:
             raise CaseFileError(f"{path}: [published] key {key!r} should be "
-                                + ("a string" if key == "source" else "a table of strings (scheme = \"as stated\")"))
+                                + {"notes": "a list of strings"}.get(key, "a string" if key.endswith("source") else
+                                                                      "a table of strings (scheme = \"as stated\")"))
     out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
     if "flutter_points" in out:
         out["flutter_points"] = [dict(p) for p in out["flutter_points"]]
