@@ -248,8 +248,9 @@ class FlowSolver(ABC):
         return self.description
 
     def step_seconds(self) -> float | None:
-        """Seconds one physical step takes with these settings, where the solver knows (a figure
-        measured on its development machine, for a sweep's estimate before any unit is stored)."""
+        """Seconds one fluid solve (a physical step of a scheme that solves the flow once a step) takes
+        with these settings, where the solver knows (a figure measured on its development machine, for
+        a sweep's estimate before any unit is stored)."""
         return None
 
     # --- helpers for implementations -------------------------------------------------------

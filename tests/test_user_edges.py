@@ -181,6 +181,32 @@ def test_dry_run_prints_the_plan_and_computes_nothing(tmp_path, capsys, monkeypa
     assert "from this store's units of the same solver and settings" in out
 
 
+def test_the_plan_counts_fluid_solves_so_an_implicit_adams_step_costs_two(tmp_path):
+    """The estimate is fluid solves times seconds a solve: IALM2 (two solves a step) is planned at twice
+    HLM2's cost for the same N, from the solver's own figure and from the store's measured units alike
+    (there: the stored unit's wall time over its fluid solves, computed here by hand)."""
+    import json
+
+    from benchsuite import sweep
+    from benchsuite.executors import SerialExecutor
+    from benchsuite.simulate import resolve_case
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep.estimate import RUNS_PER_SEARCH, plan_sweep
+
+    case = resolve_case("typical-section")
+    store = ResultsStore(tmp_path / "r")
+    plans = {s: sweep.make_plan(case, "theodorsen", [s], [40], periods=4.0, tables="convergence") for s in ("hlm2", "ialm2")}
+    est = {s: plan_sweep(p, store) for s, p in plans.items()}
+    assert est["hlm2"].seconds == pytest.approx(40 * 4.0 * RUNS_PER_SEARCH * 3e-5)   # theodorsen's step_seconds
+    assert est["ialm2"].seconds == pytest.approx(2 * est["hlm2"].seconds)
+    sweep.run_sweep(plans["hlm2"], store, SerialExecutor())
+    doc = json.loads(next((tmp_path / "r").rglob("*/flutter/*.json")).read_text())
+    per_solve = doc["result"]["unit_wall_time_s"] / sum(r["fluid_solves"] for r in doc["result"]["runs"])
+    again = plan_sweep(plans["ialm2"], store)
+    assert "from this store's units" in again.basis
+    assert again.seconds == pytest.approx(40 * 4.0 * 2 * len(doc["result"]["runs"]) * per_solve)
+
+
 def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():
     from benchsuite.sweep.estimate import eta_seconds
 

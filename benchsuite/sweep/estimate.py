@@ -1,12 +1,14 @@
 """What a sweep will cost before it starts: its plan (units needed now, how many are stored) and a
 time estimate from the expected cost of each unit.
 
-A unit's expected cost is its physical steps (``N x periods``, times the runs a flutter search takes)
-times the seconds a step takes.  The seconds a step come, in this order, from the stored units of the
-same case, flow solver and settings (their wall time over their steps: measured on this store's
-machine), else from the flow solver's own ``step_seconds()`` (a figure measured on the solver's
-development machine, said so), else are unknown.  The stability scans plan their N as verdicts come
-in, so the plan counts the units needed now and says that more follow.
+A unit's expected cost is its fluid solves (``N x periods`` physical steps, times the scheme's fluid
+solves a step, times the runs a flutter search takes) times the seconds a fluid solve takes: an
+implicit Adams scheme's step (two solves) costs twice an explicit one's.  The seconds a solve come,
+in this order, from the stored units of the same case, flow solver and settings (their wall time over
+their fluid solves: measured on this store's machine), else from the flow solver's own
+``step_seconds()`` (a figure measured on the solver's development machine, said so), else are
+unknown.  The stability scans plan their N as verdicts come in, so the plan counts the units needed
+now and says that more follow.
 """
 
 from __future__ import annotations
@@ -55,15 +57,26 @@ def _duration(s: float) -> str:
     return f"{s / 86400:.1f} days"
 
 
-def _unit_steps(cfg: dict, runs_per_search: float) -> float:
-    steps = cfg["n_per_period"] * cfg["periods"]
+def _solves_per_step(scheme: str, registry) -> float:
+    """A scheme's fluid solves a step (1 where it does not say: a strong scheme's sub-iterations vary)."""
+    from benchsuite.errors import BenchsuiteError
+
+    try:
+        return float(registry.scheme(scheme).fluid_solves_per_step or 1)
+    except BenchsuiteError:
+        return 1.0
+
+
+def _unit_solves(cfg: dict, runs_per_search: float, registry) -> float:
+    """The fluid solves a unit is expected to take."""
+    steps = cfg["n_per_period"] * cfg["periods"] * _solves_per_step(cfg["scheme"], registry)
     return steps * (runs_per_search if cfg["kind"] == "flutter" else 1.0)
 
 
 def stored_step_seconds(store: ResultsStore, case: str, solver: str, settings: dict) -> tuple[float | None, float]:
-    """``(seconds a step, runs a search)`` from the stored units of one case and solver with the same
-    settings (medians; ``None`` where none is stored)."""
-    per_step, runs = [], []
+    """``(seconds a fluid solve, runs a search)`` from the stored units of one case and solver with the
+    same settings (medians over units of wall time over fluid solves; ``None`` where none is stored)."""
+    per_solve, runs = [], []
     folder = store.directory(case, solver)
     for path in sorted(folder.glob("*/*.json")) if folder.is_dir() else []:
         try:
@@ -75,13 +88,13 @@ def stored_step_seconds(store: ResultsStore, case: str, solver: str, settings: d
             continue
         t = res.get("unit_wall_time_s")
         if cfg.get("kind") == "flutter":
-            steps = sum(r.get("steps", 0) for r in res.get("runs", []))
+            solves = sum(r.get("fluid_solves", 0) for r in res.get("runs", []))
             runs.append(len(res.get("runs", [])))
         else:
-            steps = res.get("steps", 0)
-        if t and steps:
-            per_step.append(float(t) / float(steps))
-    return (statistics.median(per_step) if per_step else None,
+            solves = res.get("fluid_solves", 0)
+        if t and solves:
+            per_solve.append(float(t) / float(solves))
+    return (statistics.median(per_solve) if per_solve else None,
             statistics.median(runs) if runs else RUNS_PER_SEARCH)
 
 
@@ -120,7 +133,7 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         if hint is not None:
             sec, out.basis = float(hint), f"from {solver}'s own step cost, measured on its development machine: an estimate"
     if sec is not None and math.isfinite(sec):
-        out.seconds = sum(_unit_steps(c, runs) for c in out.needed) * sec
+        out.seconds = sum(_unit_solves(c, runs, registry) for c in out.needed) * sec
     return out
 
 
