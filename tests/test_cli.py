@@ -61,6 +61,34 @@ def test_flutter_json(capsys):
     assert d["runs"] >= 2 and d["flutter_frequency"] > 0
 
 
+def test_flutter_keeps_its_runs_and_resumes_from_them(capsys, tmp_path, monkeypatch):
+    """``--results DIR``: each run of the search is stored as it finishes; the same search again runs
+    nothing and finds the same root (a stopped 3D search, an hour of runs, resumes where it stopped).
+    ``--xtol`` and ``--first-step`` reach the search; a case's published point at its Mach number and
+    mass ratio is compared with the root (here a made-up one, 0.5 and 0.6: differences by hand)."""
+    import benchsuite.flutter as flutter
+    from benchsuite_plugins.cases.toml_cases import case_dir
+
+    case = tmp_path / "ts.toml"
+    case.write_text((case_dir() / "typical-section.toml").read_text() + "\n[published]\nsource = \"a test\"\n"
+                    "[[published.flutter_points]]\nmach = 0.0\nmu = 20.0\nflutter_speed_index = 0.5\n"
+                    "frequency_ratio = 0.6\n")
+    args = ["flutter", "--case", str(case), "--n-per-period", "40", "--periods", "4", "--xtol", "1e-4",
+            "--first-step", "0.05", "--results", str(tmp_path / "runs")]
+    rc, d = run_json(capsys, *args)
+    assert rc == ExitCode.OK and d["status"] == "ok"
+    stored = list((tmp_path / "runs" / "flutter-run").glob("*.json"))
+    assert len(stored) == d["runs"] >= 2
+    assert d["published_flutter_speed_index"] == 0.5 and d["published_source"] == "a test"
+    assert d["published_difference"] == pytest.approx(d["flutter_speed_index"] / 0.5 - 1.0)
+    assert d["published_frequency_difference"] == pytest.approx(d["flutter_frequency"] / 0.6 - 1.0)
+    rc, finer = run_json(capsys, *args[:7], *args[9:-2])      # the default xtol 1e-8, nothing stored: more runs
+    assert finer["runs"] > d["runs"] and len(list((tmp_path / "runs" / "flutter-run").glob("*.json"))) == len(stored)
+    monkeypatch.setattr(flutter, "simulate", lambda *a, **k: pytest.fail("a stored run was recomputed"))
+    rc, again = run_json(capsys, *args)
+    assert rc == ExitCode.OK and again["flutter_speed_index"] == d["flutter_speed_index"]
+
+
 def test_set_overrides_solver_and_structure(capsys):
     """An accepted --set is applied: each override alone changes the run (the same run with its
     default gives another response), and both together give what the API gives with both."""

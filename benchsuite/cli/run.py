@@ -31,6 +31,13 @@ def add_cli(sub) -> None:
     pf = sub.add_parser("flutter", help="flutter speed index by root-finding the growth rate in V*")
     add_common(pf)
     pf.add_argument("--vstar", type=positive(float, "--vstar"), help="starting guess (default: the solver's reference or the case's)")
+    pf.add_argument("--xtol", type=positive(float, "--xtol"),
+                    help="relative tolerance of the root (default 1e-8; a 3D search wants about 1e-3)")
+    pf.add_argument("--first-step", type=positive(float, "--first-step"),
+                    help="the first relative bracketing step (default 0.01)")
+    pf.add_argument("--results", metavar="DIR",
+                    help="keep each run of the search under DIR as it finishes, so that a stopped search "
+                         "resumes from its runs (default: keep nothing)")
     pf.set_defaults(func=cmd_flutter)
 
     po = sub.add_parser("order", help="observed order of accuracy against a linear solver's exact solution")
@@ -173,7 +180,11 @@ def cmd_flutter(args) -> int:
         if not quiet:
             con.print(f"  V* = {r.vstar:.6f}  growth = {r.growth_rate:+.3e}  omega = {r.frequency:.4f}  ({r.status}, {r.wall_time_s:.2f} s)")
 
-    res = find_flutter(case, flow, scheme, n, periods=args.periods, vstar_guess=args.vstar, registry=reg, on_run=on_run)
+    search = {k: v for k, v in (("xtol", args.xtol), ("step", args.first_step)) if v is not None}
+    periods = float(case.periods if args.periods is None else args.periods)
+    cache = run_store(args.results, case, flow, scheme, n, periods, search) if args.results else None
+    res = find_flutter(case, flow, scheme, n, periods=periods, vstar_guess=args.vstar, registry=reg, on_run=on_run,
+                       run_cache=cache, **search)
     out = {
         "case": case.name, "solver": flow.name, "scheme": scheme, "n_per_period": n,
         "flutter_speed_index": res.flutter_speed_index, "flutter_frequency": res.flutter_frequency,
@@ -201,11 +212,56 @@ def cmd_flutter(args) -> int:
             out["relative_error"] = e
             out["relative_error_resolution"] = tol
             out["relative_error_text"] = f"< {tol:g}" if abs(e) < tol else f"{e:+.3e}"
+    out.update(published_comparison(case, res.flutter_speed_index, res.flutter_frequency))
     if args.json:
         print(json.dumps(out, default=float))
     else:
         print_summary("flutter", out)
     return ExitCode.OK if res.status == "ok" else ExitCode.FAILED
+
+
+def run_store(root: str, case, flow, scheme: str, n: int, periods: float, search: dict):
+    """A flutter search's run cache under ``root``: each run a unit of kind ``flutter-run`` keyed by the
+    case, the flow solver and its settings, the scheme, N, the run length and the run's V* (what the
+    run depends on; the search's tolerance and start choose which runs, so they are not in a key)."""
+    from benchsuite.api import stored_settings
+    from benchsuite.store import provenance
+    from benchsuite.sweep.plan import case_config
+    from benchsuite.validate import UnitStore
+
+    store = UnitStore(Path(root))
+    base = {"kind": "flutter-run", "case": case_config(case, flow.name), "solver": flow.name,
+            "settings": stored_settings(type(flow).settings_spec, flow.settings), "scheme": scheme,
+            "n_per_period": int(n), "periods": float(periods)}
+
+    def cache(v: float, compute) -> dict:
+        cfg = {**base, "vstar": float(v)}
+        rec = store.load(cfg)
+        if rec is not None:
+            return dict(rec.result)
+        out = dict(compute())
+        out.pop("_response", None)
+        store.save(cfg, out, meta=provenance())
+        return out
+
+    return cache
+
+
+def published_comparison(case, vstar: float | None, frequency: float | None) -> dict:
+    """The case's published flutter point at its Mach number and mass ratio (``[published]``, e.g. an
+    experiment's) and the search's differences from it; ``{}`` where the case publishes none there."""
+    mu = case.structure.get("mu")
+    for p in case.published.get("flutter_points", []) if case.published else []:
+        if abs(p["mach"] - case.mach) < 5e-4 and (mu is None or abs(p["mu"] / mu - 1.0) < 1e-3):
+            out = {"published_flutter_speed_index": p["flutter_speed_index"],
+                   "published_frequency_ratio": p["frequency_ratio"],
+                   "published_source": p.get("source") or case.published.get("source", "")}
+            if vstar is not None:
+                out["published_difference"] = vstar / p["flutter_speed_index"] - 1.0
+            if frequency is not None:
+                out["published_frequency_difference"] = frequency / p["frequency_ratio"] - 1.0
+            return out
+    return {}
 
 
 # -- order ------------------------------------------------------------------------------------------
