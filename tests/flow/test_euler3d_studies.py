@@ -3,6 +3,8 @@ test_euler3d_mesh.py)."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from benchsuite_plugins.flow.euler3d.studies.responses import _estimate, flutter_branch
@@ -61,8 +63,9 @@ def test_lifting_surface_slope_of_the_planform():
         lifting_surface_slope(AGARD_445_6, 1.1)
 
 
-@pytest.mark.parametrize("name", ["euler3d-lift", "euler3d-responses", "euler3d-mesh"])
-def test_each_committed_report_is_rebuilt_from_its_committed_units(name, tmp_path):
+@pytest.mark.parametrize("name, options", [("euler3d-lift", {}), ("euler3d-responses", {"near": ""}),
+                                           ("euler3d-mesh", {})])
+def test_each_committed_report_is_rebuilt_from_its_committed_units(name, options, tmp_path):
     """Issue 20, item 6, for the 3D reports: their units are committed beside them and the study's
     configurations of today still find them (a setting added to euler3d with
     ``keyed_at_default=False`` leaves the keys alone; any other change of a default shows here)."""
@@ -77,7 +80,7 @@ def test_each_committed_report_is_rebuilt_from_its_committed_units(name, tmp_pat
     assert units.is_dir(), f"{units}: the committed report's units are missing"
     assert max(p.stat().st_size for p in units.rglob("*.json")) < 1_000_000
     shutil.copytree(units, tmp_path / study.out / "units")
-    _, ctx = run_study(study, tmp_path, quiet=True)
+    _, ctx = run_study(study, tmp_path, options, quiet=True)
     assert ctx.computed == 0 and ctx.reused > 0
 
 
@@ -176,3 +179,41 @@ def test_the_schemes_study_compares_each_run_with_the_reference(tmp_path, monkey
     for bad in ("hlm4", "hlm4:x", "nope:40", "hlm4:1"):
         with pytest.raises(BenchsuiteError):      # the CLI's exit 2, before any run
             run_study(study, tmp_path, options={"runs": bad}, quiet=True)
+
+
+def test_the_near_flutter_runs_are_fractions_of_the_root_drawn_as_fig9(tmp_path, monkeypatch):
+    """The paper's Fig. 9 runs: 0.98, 1.00 and 1.02 of V*_f (four digits: 0.3769, 0.3846, 0.3923 of the
+    default 0.3846), computed beside ``vstars`` and drawn one column each in fig9.png; responses.png
+    keeps ``vstars``'.  Synthetic runs (the real ones take 15 min each) grow at 0.2 (V* - 0.3846) at
+    omega 0.42: the estimate between the bracketing runs is 0.3846, which only the near runs bracket."""
+    import numpy as np
+
+    import benchsuite.simulate as simulate
+    from benchsuite.plugins import default_registry
+    from benchsuite.validate import run_study
+    from benchsuite_plugins.flow.euler3d.studies import responses
+
+    def fake_run(case, flow, scheme, v, n, periods):
+        t = np.arange(401) * (2 * np.pi / case.flutter_frequency / n)
+        q1 = 0.01 * np.exp(0.2 * (v - 0.3846) * t) * np.cos(0.42 * t)
+        return dict(vstar=float(v), status="ok", reason="", steps=400, fluid_solves=400, pseudo_iterations=1,
+                    wall_time_s=1.0, mesh="coarse", t=list(t), q=[list(q1), list(0.3 * q1), list(1e-3 * q1), list(1e-4 * q1)])
+
+    monkeypatch.setattr(responses, "response_run", fake_run)
+    monkeypatch.setattr(simulate, "make_solver", lambda c, name: None)
+    study = default_registry().study("euler3d-responses")
+    summary, ctx = run_study(study, tmp_path, {"vstars": "0.30,0.45"}, quiet=True)
+    assert ctx.computed == 5
+    out = tmp_path / study.out
+    vs = sorted(json.loads(p.read_text())["config"]["vstar"] for p in (out / "units" / "response-3d").glob("*.json"))
+    assert vs == [0.3, 0.3769, 0.3846, 0.3923, 0.45]
+    assert summary["estimate"]["vstar"] == pytest.approx(0.3846, abs=1e-4)
+    md = (out / "responses.md").read_text()
+    assert "0.98, 1, 1.02 of V*_f = 0.3846" in md and "(fig9.png)" in md and (out / "fig9.png").exists()
+    (out / "fig9.png").unlink()
+    _, again = run_study(study, tmp_path, {"vstars": "0.30,0.45", "near": ""}, quiet=True)
+    assert again.computed == 0 and not (out / "fig9.png").exists()
+    from benchsuite.errors import SettingsError
+    with pytest.raises(SettingsError, match="option 'vf'"):
+        responses.near_vstars("1.0", 0.0)
+

@@ -3,8 +3,11 @@
 One coupled simulation (:func:`benchsuite.simulate.simulate`) per flutter speed index, each a stored
 unit (kind ``response-3d``: the run's status, its cost and its four modal histories, a few hundred
 samples each), so that processes started with one ``vstars`` each fill the same store and a
-last call with all of them only draws.  Writes ``responses.png`` (the paper's Fig. 9: q1-q4 against
-time, the identified growth rate and frequency on each panel's legend), ``modes.png`` (which mode
+last call with all of them only draws.  Writes ``responses.png`` (q1-q4 against time of the runs
+of ``vstars``, the identified growth rate and frequency on each panel's legend), ``fig9.png`` (the
+paper's Fig. 9: one column per run ``near`` flutter, at the fractions ``near`` of ``vf``, by default
+0.98, 1.00 and 1.02 times the M 0.901 root the boundary study found, each column's q1-q4 with its
+identified growth rate and frequency above it), ``modes.png`` (which mode
 flutters: the frequency and growth rate of every significant identified mode against V*, beside the
 structure's natural frequencies), ``responses.md`` and ``responses.json``.
 
@@ -28,13 +31,18 @@ import time
 import numpy as np
 
 from benchsuite.api import Setting
+from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "response_run", "response_unit_config", "run",
+__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "near_vstars", "response_run", "response_unit_config", "run",
            "significant_modes"]
 
 FIGURE = "responses.png"
 MODES_FIGURE = "modes.png"
+FIG9 = "fig9.png"
+#: V*_f of the near-flutter runs by default: the M 0.901 root on the coarse mesh, HLM4, N = 50, 8 periods
+#: (``reports/agard445.6/euler3d/boundary/boundary.md``, 0.384573 to xtol 1e-3), to four digits
+VF_COARSE = 0.3846
 VERSION = "euler3d-response-1"
 SIGNIFICANT = 0.01  # a mode is drawn when its amplitude is this share of its run's largest oscillating mode
 
@@ -147,8 +155,10 @@ def run(ctx: StudyContext) -> dict:
             flows.append(make_solver(case, "euler3d"))
         return response_run(case, flows[0], scheme, v, n_per_period, periods)
 
+    wide = floats(o["vstars"], "vstars")
+    near = near_vstars(o["near"], float(o["vf"]))
     runs = []
-    for v in floats(o["vstars"], "vstars"):
+    for v in wide + [v for _, v in near if v not in wide]:
         rec = ctx.unit("response-3d", response_unit_config(case, scheme, v, n_per_period, periods),
                        lambda v=v: response(v))
         runs.append(rec)
@@ -158,7 +168,10 @@ def run(ctx: StudyContext) -> dict:
     weights = channel_weights(structure_from_case(case))
     runs = [dict(r, **identify(r, case, weights)) for r in runs]
     est = _estimate(runs)
-    _figure(ctx, case, runs, scheme, n_per_period)
+    _figure(ctx, case, [r for r in runs if r["vstar"] in wide], scheme, n_per_period)
+    if near:
+        _fig9(ctx, case, [(f, next(r for r in runs if r["vstar"] == v)) for f, v in near], float(o["vf"]), scheme,
+              n_per_period)
     natural = natural_frequencies(case.structure)
     _modes_figure(ctx, case, runs, natural)
     published = {round(p["mach"], 3): p for p in case.published.get("flutter_points", [])}.get(round(case.mach, 3))
@@ -184,6 +197,11 @@ def run(ctx: StudyContext) -> dict:
                   f"{b.get('growth_rate', math.nan):+.3e} | {b.get('frequency', math.nan):.4f} | {r['steps']} | "
                   f"{r['fluid_solves']} | {r['pseudo_iterations']} | {r['wall_time_s']:.0f} |")
     md.append("")
+    if near:
+        md += [f"The paper's Fig. 9 (its V* 0.389, 0.398 and 0.406: 0.98, 1.00 and 1.02 of its V*_f 0.398), here at "
+               + ", ".join(f"{f:g}" for f, _ in near) + f" of V*_f = {float(o['vf']):g}, this solver's root "
+               "(`fig9.png`; q1-q4 of each run, its flutter branch's growth rate and frequency above it):", "",
+               f"![Fig. 9]({FIG9})", ""]
     md += [f"V* = {r['vstar']:.4g} stopped early: {r['reason']} (a response above flutter grows until the "
            f"harness or the flow stops it; its history up to there is the result)." for r in runs if r["status"] != "ok"]
     if any(r["status"] != "ok" for r in runs):
@@ -233,6 +251,41 @@ def _figure(ctx, case, runs, scheme, n_per_period) -> None:
     mesh = runs[0]["mesh"] if runs else "?"
     ctx.save_figure(fig, FIGURE, f"{case.name}: euler3d ({mesh} mesh), {scheme}, N = {n_per_period}, M = {case.mach:g}",
                     dpi=110)
+
+
+def near_vstars(text: str, vf: float) -> list[tuple[float, float]]:
+    """``(fraction, V*)`` of the near-flutter runs: each fraction of ``text`` (comma-separated; '' for
+    none) times ``vf``, V* to four digits (so that a run's key does not hang on the last bit)."""
+    if not str(text).strip():
+        return []
+    if not vf > 0:
+        raise SettingsError(f"option 'vf': a positive flutter speed index, got {vf!r}")
+    return [(f, round(f * vf, 4)) for f in floats(text, "near")]
+
+
+def _fig9(ctx, case, near: list[tuple[float, dict]], vf: float, scheme, n_per_period) -> None:
+    """One column per near-flutter run, q1-q4 against time, its branch's growth rate and frequency on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, len(near), figsize=(4.2 * len(near), 9), sharex=True, squeeze=False)
+    T = 2.0 * math.pi / case.flutter_frequency
+    for c, (f, r) in enumerate(near):
+        t = np.asarray(r["t"]) / T
+        b = r["branch"]
+        axes[0, c].set_title(f"V* = {r['vstar']:.4g} ({f:g} V*_f)\n" + (
+            f"growth {b['growth_rate']:+.2e}, omega {b['frequency']:.4f}" if b else "no flutter branch"), fontsize=9)
+        for i in range(4):
+            axes[i, c].plot(t, r["q"][i], lw=0.9, c=f"C{i}")
+            axes[i, c].grid(alpha=0.3)
+            if c == 0:
+                axes[i, c].set_ylabel(f"q{i + 1}")
+        axes[-1, c].set_xlabel("t / T_f")
+    mesh = near[0][1]["mesh"]
+    ctx.save_figure(fig, FIG9, f"{case.name}: euler3d ({mesh} mesh), {scheme}, N = {n_per_period}, M = {case.mach:g}, "
+                    f"near V*_f = {vf:g} (the paper's Fig. 9)", dpi=100)
 
 
 def _modes_section(runs: list[dict], natural: list[float]) -> list[str]:
@@ -303,7 +356,10 @@ STUDY = Study(
     name="euler3d-responses", description="the wing's generalised coordinates on euler3d below, near and above flutter",
     run=run, out="agard445.6/euler3d", solver="euler3d", cost="about 20 min a V* on the coarse mesh",
     options={"case": Setting("agard445.6", "case name or TOML path (the report folder stays the study's)"),
-             "vstars": Setting("0.30,0.37,0.40,0.45", "comma-separated flutter speed indices"),
+             "vstars": Setting("0.30,0.37,0.40,0.45", "comma-separated flutter speed indices (responses.png)"),
+             "vf": Setting(VF_COARSE, "the flutter speed index the near-flutter runs are fractions of (default: "
+                                      "the M 0.901 root on the coarse mesh, HLM4, N = 50)"),
+             "near": Setting("0.98,1.0,1.02", "fractions of vf for the near-flutter runs of fig9.png ('': none)"),
              "scheme": Setting("hlm4", "coupling scheme"),
              "n_per_period": Setting(50, "steps per reference flutter period"),
              "periods": Setting(8.0, "reference flutter periods a run")})
