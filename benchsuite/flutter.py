@@ -15,6 +15,9 @@ bracketing
     down where it grows), then secant extrapolation (10 % past the predicted root), never further than
     the geometric step ``step * grow^k``; ``unstable`` if the response grows at every speed down to
     ``vmin_factor * vstar_guess``, ``not-bracketed`` if it decays up to ``vmax_factor * vstar_guess``.
+    Where the growth rate falls toward the root from one side and the predicted root is within
+    ``xtol * vstar_guess`` of the last run, that is the root, unbracketed (a growth rate that curves
+    toward its root, as the AGARD wing's at M 0.954, keeps each step 10 % past it short of it).
 refinement
     Secant steps safeguarded by the bracket (regula falsi where a secant step leaves it, bisection when
     ``|g|`` stops halving twice), stopping once the next step is below ``xtol * vstar_guess``: the root
@@ -290,6 +293,10 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
         if abs(x - a) <= tol and abs(ga) <= abs(gb):
             return result("ok", x, a)
     while (ga > 0) == (gb > 0):
+        if gb != ga and abs(gb) < abs(ga):             # approaching the root from one side: where the secant
+            x = b - gb * (b - a) / (gb - ga)           # puts it within tol of the last run, that is the root
+            if abs(x - b) <= tol:                      # (as in the refinement below; a run closer to it
+                return result("ok", x, b)              # than tol would add nothing but its cost)
         if b in (lo_lim, hi_lim):
             return result("not-bracketed" if up else "unstable", None)
         h *= grow

@@ -150,3 +150,38 @@ def test_a_search_stopped_part_way_resumes_from_its_stored_runs(tmp_path):
     assert resumed.flutter_speed_index == plain.flutter_speed_index
     assert [r["vstar"] for r in resumed.runs] == [r["vstar"] for r in plain.runs]
     assert len(computed) == len(plain.runs)  # each speed computed once over both calls
+
+
+def test_a_root_approached_from_one_side_ends_the_search_within_tol(monkeypatch):
+    """The AGARD wing at M 0.954 (its stored runs: growth +4.1e-4, +1.6e-5, +3.5e-8 at V* 0.32486,
+    0.32186, 0.32172): a growth rate that curves toward its root from one side, so that each secant
+    step 10 % past the predicted root still falls short of it.  Where the predicted root is within
+    ``xtol`` of the last run, that is the root, as in the refinement: no further run (each an 18-minute
+    3D simulation) closer to it than the tolerance.  A made-up growth rate of that shape,
+    0.118 (V* - 0.3217) + 2 (V* - 0.3217)^2, from the boundary search's start 0.3846, step 0.03."""
+    import types
+
+    import numpy as np
+
+    from benchsuite import flutter, search_runs
+    from benchsuite.simulate import flutter_frequency
+
+    c = resolve_case("typical-section")
+    flow = make_solver(c, "theodorsen")
+    wf = flutter_frequency(c, flow)
+    root, tol = 0.3217, 1e-3 * 0.3846
+
+    def response(case, flow_, scheme, vstar, **kw):
+        return types.SimpleNamespace(vstar=vstar, status="ok", reason="", t=np.zeros(17), fluid_solves=1,
+                                     startup_fluid_solves=0, pseudo_iterations=0, wall_time_s=0.0,
+                                     fluid_wall_time_s=0.0, period=2 * np.pi / wf, n_per_period=50)
+
+    monkeypatch.setattr(flutter, "simulate", response)
+    monkeypatch.setattr(search_runs, "_identify",
+                        lambda resp: (0.118 * (resp.vstar - root) + 2.0 * (resp.vstar - root) ** 2, wf))
+    res = find_flutter(c, flow, "hlm4", 50, vstar_guess=0.3846, step=0.03, xtol=1e-3)
+    vs = [r["vstar"] for r in res.runs]
+    assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, abs=tol)
+    assert all(g > 0 for g in (r["growth_rate"] for r in res.runs))       # never bracketed: not needed
+    assert min(abs(a - b) for i, a in enumerate(vs) for b in vs[i + 1:]) > tol
+    assert len(vs) == 6
