@@ -60,7 +60,8 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
                     config: Callable[[BoundaryPoint], dict], first_step: float = FIRST_STEP) -> list[dict]:
     """The flutter point of each of ``points`` (module notes), as the stored records: ``mach``,
     ``flutter_speed_index``, ``flutter_frequency``, ``status``, ``start``, ``runs``, ``steady`` (the
-    solver's steady start-up), ``wall_time_s``, ``search``, ``commit`` (and ``mu`` where the point
+    solver's steady start-up), ``wall_time_s`` (its runs', whichever process ran them), ``elapsed_s``
+    (the call that found the root: less where it resumed from stored runs), ``search``, ``commit`` (and ``mu`` where the point
     names one), plus the context's ``reused``.  ``first_step``: the first relative bracketing step of
     every search (a start close to the root wants a small one); like the start, not in a unit's
     configuration."""
@@ -87,7 +88,9 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
                                                                lambda: _without_response(run())))
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
-                       steady=dict(getattr(flow, "steady_info", {})), wall_time_s=time.perf_counter() - t0,
+                       steady=dict(getattr(flow, "steady_info", {})),
+                       wall_time_s=sum(float(x.get("wall_time_s") or 0.0) for x in r.runs),
+                       elapsed_s=time.perf_counter() - t0,
                        search=search_name(first_step), commit=ctx.commit)
             if p.mu is not None:
                 rec["mu"] = float(p.mu)

@@ -120,7 +120,7 @@ def _rows(case, recs: list[dict]) -> list[dict]:
         v, w = r["flutter_speed_index"], r["flutter_frequency"]
         exp = table.get(round(r["mach"], 3), {})
         row = dict(mach=r["mach"], mu=mu, vstar=v, frequency=w, status=r["status"], runs=len(r["runs"]),
-                   wall_time_s=r["wall_time_s"], reused=r.get("reused", False),
+                   wall_time_s=sum(float(x.get("wall_time_s") or 0.0) for x in r["runs"]), reused=r.get("reused", False),
                    exp_vstar=exp.get("flutter_speed_index"), exp_frequency=exp.get("frequency_ratio"),
                    exp_mu=exp.get("mu"))
         if v is not None and w is not None:
@@ -155,8 +155,9 @@ def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, peri
           f"periods a run, the root to a relative {xtol:g}; mesh {mesh}; mass ratio "
           + ("each point's published one" if mass_ratio == "published" else f"the case's, {case.structure['mu']:g}"),
           f"- The experiment: {case.published.get('source', '—')}",
-          "- Each point is a unit under `units/flutter/` (reused when its configuration is unchanged; `s` is its "
-          "search's wall time when it ran)", "",
+          "- Each point is a unit under `units/flutter/` (reused when its configuration is unchanged), each of its "
+          "runs one under `units/flutter-run/`; `s`: the wall time of its runs (one or two processes at a time on "
+          "this machine's two cores)", "",
           "| Mach | mu | V*_f | experiment | difference | omega_f / omega_alpha | experiment | difference | U_f (m/s) "
           "| f_f (Hz) | status | runs | s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
