@@ -63,7 +63,7 @@ def test_lifting_surface_slope_of_the_planform():
         lifting_surface_slope(AGARD_445_6, 1.1)
 
 
-@pytest.mark.parametrize("name, options", [("euler3d-lift", {}), ("euler3d-responses", {"near": ""}),
+@pytest.mark.parametrize("name, options", [("euler3d-lift", {}), ("euler3d-responses", {}),
                                            ("euler3d-mesh", {})])
 def test_each_committed_report_is_rebuilt_from_its_committed_units(name, options, tmp_path):
     """Issue 20, item 6, for the 3D reports: their units are committed beside them and the study's
