@@ -21,7 +21,9 @@ bracketing
 refinement
     Secant steps safeguarded by the bracket (regula falsi where a secant step leaves it, bisection when
     ``|g|`` stops halving twice), stopping once the next step is below ``xtol * vstar_guess``: the root
-    is that last estimate.
+    is that last estimate.  A diverged run says only that the response grows: its identified growth
+    rate (over the breakdown, often ten times the flutter mode's) makes no secant, so a step from it is
+    regula falsi between the bracket's ends, or bisection where an end diverged.
 the parasitic-mode verdict
     The mode that grows beyond the root (the run nearest the root on its growing side,
     :func:`growing_run`) is what the root is the onset of.  Where it turns outside ``PARASITIC_BAND``
@@ -75,10 +77,12 @@ def flutter_frequency_at(nearest: float | None, growing: float | None, omega_ref
 
 def growing_run(runs: list[dict], v: float) -> dict:
     """Of a flutter search's runs, the one nearest ``v`` whose response grows (the nearest run where
-    none does): beyond a root, the mode the root is the onset of."""
+    none does): beyond a root, the mode the root is the onset of.  A run that ran to the end is
+    preferred to a diverged one, whose frequency is its breakdown's (where it has one at all)."""
     grow = [r for r in runs if r["search_growth_rate"] > 0] or runs
     known = [r for r in grow if r.get("frequency") is not None and math.isfinite(r["frequency"])]
-    return min(known or grow, key=lambda r: abs(r["vstar"] - v))   # a diverged run may have no frequency
+    whole = [r for r in known if r.get("status") != "diverged"]
+    return min(whole or known or grow, key=lambda r: abs(r["vstar"] - v))
 
 
 def root_status(result: dict, omega_ref: float) -> str:
@@ -230,6 +234,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     """
     runs: list[dict] = []
     memo: dict[float, float] = {}
+    blown: set[float] = set()     # speeds whose run diverged: growing, by how much unknown
     first: list = []
 
     def g(v: float) -> float:
@@ -255,6 +260,8 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
         if not math.isfinite(gr):
             raise BenchsuiteError(f"no growth rate could be identified from the run at V* = {v:.6g} ({run['status']})")
         run["search_growth_rate"] = gr
+        if run["status"] == "diverged":
+            blown.add(v)
         runs.append(run)
         memo[v] = gr
         if on_run is not None:
@@ -314,7 +321,15 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     xp, gp, xc, gc = a, ga, b, gb                       # the two latest points, newest last
     slow = 0
     for _ in range(max_iter):
-        x = xc - gc * (xc - xp) / (gc - gp) if gc != gp else 0.5 * (lo + hi)   # secant
+        trusted = xp not in blown and xc not in blown
+        if trusted:
+            x = xc - gc * (xc - xp) / (gc - gp) if gc != gp else 0.5 * (lo + hi)   # secant
+        elif lo not in blown and hi not in blown:
+            x = lo - glo * (hi - lo) / (ghi - glo)      # a diverged run's growth is no slope: the bracket's
+        else:
+            x = 0.5 * (lo + hi)                         # regula falsi, or bisection toward a diverged end
+        if trusted and slow < 2 and abs(x - xc) <= tol:
+            return result("ok", x, xc)                  # converged, even on a bracket's end (a run at the root)
         if slow >= 2:
             x, slow = 0.5 * (lo + hi), 0                # |g| not halving: bisect
         if not lo < x < hi:
@@ -323,7 +338,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
                 x = 0.5 * (lo + hi)
         if abs(x - xc) <= tol:
             return result("ok", x, xc)                  # the last secant estimate, within tol of the last run
-        if abs(gp) < abs(gc) and gp != gc:             # or of the better of the last two
+        if trusted and abs(gp) < abs(gc) and gp != gc:  # or of the better of the last two
             xb = xp - gp * (xp - xc) / (gp - gc)
             if abs(xb - xp) <= tol:
                 return result("ok", xb, xp)

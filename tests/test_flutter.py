@@ -113,6 +113,12 @@ def test_an_unknown_growing_frequency_is_no_verdict_on_the_root():
     assert root_status(base, 1.0) == "ok"
     assert root_status(dict(base, growing_frequency=None, runs=runs[:2]), 1.0) == "ok"    # nothing known: no verdict
     assert root_status(dict(base, growing_frequency=26.0), 1.0) == "unstable"
+    # a diverged run's frequency is its breakdown's: a whole growing run, however farther, is the witness
+    blown = [runs[0], dict(vstar=0.81, search_growth_rate=0.34, frequency=5.2, status="diverged"),
+             dict(vstar=0.83, search_growth_rate=0.03, frequency=1.01, status="ok")]
+    assert growing_run(blown, 0.805)["vstar"] == 0.83
+    assert root_status(dict(base, runs=blown), 1.0) == "ok"
+    assert growing_run(blown[:2], 0.805)["vstar"] == 0.81          # none whole: the diverged one
 
 
 def test_a_search_stopped_part_way_resumes_from_its_stored_runs(tmp_path):
@@ -185,3 +191,43 @@ def test_a_root_approached_from_one_side_ends_the_search_within_tol(monkeypatch)
     assert all(g > 0 for g in (r["growth_rate"] for r in res.runs))       # never bracketed: not needed
     assert min(abs(a - b) for i, a in enumerate(vs) for b in vs[i + 1:]) > tol
     assert len(vs) == 6
+
+
+def test_a_diverged_run_is_no_secant_point(monkeypatch):
+    """The AGARD wing at M 0.678 (its stored runs): the flutter branch flat at -0.0275 up to V* 0.415,
+    then steeply up through its root 0.4585 (hard flutter); the run at 0.496 diverged, its growth rate
+    identified over the breakdown +0.34 (the flutter mode's there is some +0.05).  A secant through that
+    value crept toward the root (0.449, 0.451: 10 runs in all); a diverged run says only "growing",
+    so the step from it is regula falsi/bisection of the bracket.  A made-up growth rate of that
+    shape from the boundary search's start 0.3846, step 0.03, whose runs above 0.48 diverge (identified
+    at +0.34 and 5.2 times the flutter frequency, as there): the root in 7 runs (the old rules took 9,
+    their last a second diverged run at 0.480, and then judged the root a parasitic mode's by that
+    run's breakdown frequency: a diverged run is the growing mode's witness only where no whole run is)."""
+    import types
+
+    import numpy as np
+
+    from benchsuite import flutter, search_runs
+    from benchsuite.simulate import flutter_frequency
+
+    c = resolve_case("typical-section")
+    flow = make_solver(c, "theodorsen")
+    wf = flutter_frequency(c, flow)
+    root = 0.4585
+
+    def growth(v):
+        return -0.0275 + 0.0275 / (root - 0.44) * max(v - 0.44, 0.0)
+
+    def response(case, flow_, scheme, vstar, **kw):
+        return types.SimpleNamespace(vstar=vstar, status="diverged" if vstar > 0.48 else "ok", reason="",
+                                     t=np.zeros(17), fluid_solves=1, startup_fluid_solves=0, pseudo_iterations=0,
+                                     wall_time_s=0.0, fluid_wall_time_s=0.0, period=2 * np.pi / wf, n_per_period=50)
+
+    monkeypatch.setattr(flutter, "simulate", response)
+    monkeypatch.setattr(search_runs, "_identify",
+                        lambda resp: (0.34, 5.2 * wf) if resp.vstar > 0.48 else (growth(resp.vstar), wf))
+    res = find_flutter(c, flow, "hlm4", 50, vstar_guess=0.3846, step=0.03, xtol=1e-3)
+    vs = [r["vstar"] for r in res.runs]
+    assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, abs=1e-3 * 0.3846)
+    assert any(r["status"] == "diverged" for r in res.runs)
+    assert len(vs) == 7, vs
