@@ -182,7 +182,7 @@ def cmd_flutter(args) -> int:
 
     search = {k: v for k, v in (("xtol", args.xtol), ("step", args.first_step)) if v is not None}
     periods = float(case.periods if args.periods is None else args.periods)
-    cache = run_store(args.results, case, flow, scheme, n, periods, search) if args.results else None
+    cache = run_store(args.results, case, flow, scheme, n, periods) if args.results else None
     res = find_flutter(case, flow, scheme, n, periods=periods, vstar_guess=args.vstar, registry=reg, on_run=on_run,
                        run_cache=cache, **search)
     out = {
@@ -220,31 +220,20 @@ def cmd_flutter(args) -> int:
     return ExitCode.OK if res.status == "ok" else ExitCode.FAILED
 
 
-def run_store(root: str, case, flow, scheme: str, n: int, periods: float, search: dict):
-    """A flutter search's run cache under ``root``: each run a unit of kind ``flutter-run`` keyed by the
-    case, the flow solver and its settings, the scheme, N, the run length and the run's V* (what the
-    run depends on; the search's tolerance and start choose which runs, so they are not in a key)."""
+def run_store(root: str, case, flow, scheme: str, n: int, periods: float):
+    """A flutter search's run cache under ``root`` (:func:`benchsuite.search_runs.stored_runs`, one
+    ``flutter-run`` record a run under ``root/flutter-run/``) keyed by the case, the flow solver and its
+    settings, the scheme, N and the run length (what a run depends on; the search's tolerance and start
+    choose which runs, so they are not in a key) and the run's V*."""
     from benchsuite.api import stored_settings
-    from benchsuite.store import provenance
+    from benchsuite.search_runs import stored_runs
     from benchsuite.sweep.plan import case_config
     from benchsuite.validate import UnitStore
 
-    store = UnitStore(Path(root))
-    base = {"kind": "flutter-run", "case": case_config(case, flow.name), "solver": flow.name,
-            "settings": stored_settings(type(flow).settings_spec, flow.settings), "scheme": scheme,
-            "n_per_period": int(n), "periods": float(periods)}
-
-    def cache(v: float, compute) -> dict:
-        cfg = {**base, "vstar": float(v)}
-        rec = store.load(cfg)
-        if rec is not None:
-            return dict(rec.result)
-        out = dict(compute())
-        out.pop("_response", None)
-        store.save(cfg, out, meta=provenance())
-        return out
-
-    return cache
+    return stored_runs(UnitStore(Path(root)), {
+        "case": case_config(case, flow.name), "solver": flow.name,
+        "settings": stored_settings(type(flow).settings_spec, flow.settings), "scheme": scheme,
+        "n_per_period": int(n), "periods": float(periods)})
 
 
 def published_comparison(case, vstar: float | None, frequency: float | None) -> dict:

@@ -97,37 +97,23 @@ class _captured_warnings:
 
 
 def _run_store(config: dict, runs: str):
-    """``(run_cache, first)``: the search's run cache in the store at ``runs`` and a function giving the
-    first run's ``(response-like, history)`` where the search did not run it itself (it was stored)."""
+    """``(run_cache, first)``: the search's run cache in the store at ``runs`` (each run with its time
+    history) and a function giving the first run's ``(response-like, history)`` where the search did
+    not run it itself (it was stored)."""
     from types import SimpleNamespace
 
-    from benchsuite.store import CorruptResult, ResultsStore, provenance
+    from benchsuite.search_runs import stored_runs
+    from benchsuite.store import ResultsStore
 
     store = ResultsStore(runs)
     samples = config["history_samples_per_period"]
 
-    def key(v: float) -> dict:
-        return {**config, "kind": "flutter-run", "vstar": float(v)}
-
-    def run_cache(v: float, compute) -> dict:
-        try:
-            rec = store.load(key(v))
-        except CorruptResult:
-            rec = None
-        if rec is not None:
-            return dict(rec.result)
-        out = compute()
-        resp = out.pop("_response")
-        out.update(dof_names=list(resp.dof_names), dt=resp.dt)
-        store.save(key(v), out, _history(resp, samples), meta=provenance())
-        return out
-
     def first(v: float):
-        rec = store.load(key(v))
+        rec = store.load({**config, "kind": "flutter-run", "vstar": float(v)})
         r = rec.result
         return SimpleNamespace(dof_names=r["dof_names"], dt=r["dt"], period=r["period"]), rec.arrays()
 
-    return run_cache, first
+    return stored_runs(store, config, lambda resp: _history(resp, samples)), first
 
 
 def _execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
