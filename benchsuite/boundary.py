@@ -21,7 +21,7 @@ from typing import Callable
 from benchsuite.api import Case
 from benchsuite.study import StudyContext
 
-__all__ = ["SEARCH", "BoundaryPoint", "point_case", "search_boundary", "search_name"]
+__all__ = ["SEARCH", "BoundaryPoint", "point_case", "runs_wall_time", "search_boundary", "search_name"]
 
 FIRST_STEP = 0.1  # the first relative bracketing step: a root may move by a third from one Mach number to the next
 
@@ -37,10 +37,12 @@ SEARCH = search_name()
 
 @dataclasses.dataclass(frozen=True)
 class BoundaryPoint:
-    """One flow condition of a boundary: the Mach number and, where it differs, the mass ratio."""
+    """One flow condition of a boundary: the Mach number and, where they differ from the boundary's,
+    the mass ratio and the steps per flutter period (a light wing's stronger coupling may want more)."""
 
     mach: float
     mu: float | None = None
+    n_per_period: int | None = None
 
 
 def point_case(base: Case, point: BoundaryPoint) -> Case:
@@ -49,6 +51,12 @@ def point_case(base: Case, point: BoundaryPoint) -> Case:
     if point.mu is not None:
         changes["structure"] = {**base.structure, "mu": float(point.mu)}
     return dataclasses.replace(base, **changes)
+
+
+def runs_wall_time(runs: list[dict]) -> float:
+    """A search's cost: its runs' wall time, whichever process ran them (a point stored before the
+    points kept it recorded only its own call's, 0 s where every run came from the store)."""
+    return sum(float(x.get("wall_time_s") or 0.0) for x in runs)
 
 
 def _without_response(run: dict) -> dict:
@@ -61,10 +69,11 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
     """The flutter point of each of ``points`` (module notes), as the stored records: ``mach``,
     ``flutter_speed_index``, ``flutter_frequency``, ``status``, ``start``, ``runs``, ``steady`` (the
     solver's steady start-up), ``wall_time_s`` (its runs', whichever process ran them), ``elapsed_s``
-    (the call that found the root: less where it resumed from stored runs), ``search``, ``commit`` (and ``mu`` where the point
-    names one), plus the context's ``reused``.  ``first_step``: the first relative bracketing step of
-    every search (a start close to the root wants a small one); like the start, not in a unit's
-    configuration."""
+    (the call that found the root: less where it resumed from stored runs), ``search``, ``commit``
+    (and ``mu`` and ``n_per_period`` where the point names its own), plus the context's ``reused``.
+    ``n_per_period``: the steps per flutter period of a point that names none.  ``first_step``: the
+    first relative bracketing step of every search (a start close to the root wants a small one);
+    like the start, not in a unit's configuration."""
     from benchsuite.flutter import find_flutter
     from benchsuite.simulate import make_solver, reference_flutter
 
@@ -81,7 +90,7 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             t0 = time.perf_counter()
             where = f"M {p.mach:g}" + (f", mu {p.mu:g}" if p.mu is not None else "")
             cfg = config(p)
-            r = find_flutter(c, flow, scheme, n_per_period, periods=periods, vstar_guess=v0, step=first_step,
+            r = find_flutter(c, flow, scheme, p.n_per_period or n_per_period, periods=periods, vstar_guess=v0, step=first_step,
                              xtol=xtol, on_run=lambda x: ctx.progress(
                                  f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
                              run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)},
@@ -89,11 +98,13 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})),
-                       wall_time_s=sum(float(x.get("wall_time_s") or 0.0) for x in r.runs),
+                       wall_time_s=runs_wall_time(r.runs),
                        elapsed_s=time.perf_counter() - t0,
                        search=search_name(first_step), commit=ctx.commit)
             if p.mu is not None:
                 rec["mu"] = float(p.mu)
+            if p.n_per_period is not None:
+                rec["n_per_period"] = int(p.n_per_period)
             return rec
 
         pt = ctx.unit("flutter", config(p), search)
@@ -101,6 +112,6 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             found.append((float(p.mach), float(pt["flutter_speed_index"])))
         out.append(pt)
         ctx.progress(f"M {pt['mach']:g}: V_f* {pt['flutter_speed_index']}, omega_f {pt['flutter_frequency']}, "
-                     f"{pt['status']}, {len(pt['runs'])} runs, {pt['wall_time_s']:.0f} s"
+                     f"{pt['status']}, {len(pt['runs'])} runs, {runs_wall_time(pt['runs']):.0f} s"
                      f"{' (stored)' if pt['reused'] else ''}")
     return out

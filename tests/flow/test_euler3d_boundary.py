@@ -30,6 +30,15 @@ def test_each_point_takes_its_published_mass_ratio(case):
     a, b = (boundary_config(case, p, "hlm4", 50, 8.0, 1e-3) for p in pts[:2])
     assert (a["structure"]["mu"], b["structure"]["mu"]) == (143.92, 33.465) and (a["mach"], b["mach"]) == (0.901, 0.499)
     assert "multigrid" not in a["settings"] and a["settings"]["mesh"] == "coarse"  # stored_settings
+    # a point with its own steps per period (M 0.499's light wing): its own N in its key, the rest the study's
+    from benchsuite_plugins.flow.euler3d.studies.boundary import n_at
+
+    own = boundary_points(case, [0.901, 0.499], "published", n_at("0.499:100"))
+    assert [p.n_per_period for p in own] == [None, 100]
+    assert [boundary_config(case, p, "hlm4", 50, 8.0, 1e-3)["n_per_period"] for p in own] == [50, 100]
+    assert boundary_config(case, own[0], "hlm4", 50, 8.0, 1e-3) == a      # the other points' keys unchanged
+    with pytest.raises(SettingsError, match="option 'n_at'"):
+        n_at("0.499=100")
 
 
 def test_the_study_continues_from_the_nearest_root_and_reports_against_the_experiment(case, monkeypatch, tmp_path):
@@ -40,11 +49,12 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     import benchsuite.simulate as simulate
     from benchsuite.validate import run_study
 
-    calls, steps = [], []
+    calls, steps, ns = [], [], []
 
     def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run, run_cache):
         calls.append((c.mach, c.structure["mu"], vstar_guess))
         steps.append(step)
+        ns.append(n)
         v = 0.4 + (c.mach - 0.9)
         return types.SimpleNamespace(flutter_speed_index=v, flutter_frequency=0.42, status="ok",
                                      runs=[dict(vstar=v, growth_rate=0.0, frequency=0.42)])
@@ -52,8 +62,10 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     monkeypatch.setattr(flutter, "find_flutter", fake_search)
     monkeypatch.setattr(simulate, "make_solver", lambda c, name: types.SimpleNamespace(steady_info={}))
     study = default_registry().study("euler3d-boundary")
-    summary, ctx = run_study(study, tmp_path, {"machs": "0.901,0.499,0.954,0.678", "start": 0.38}, quiet=True)
+    opts = {"machs": "0.901,0.499,0.954,0.678", "start": 0.38, "n_at": "0.499:100"}
+    summary, ctx = run_study(study, tmp_path, opts, quiet=True)
     assert [round(m, 3) for m, _, _ in calls] == [0.901, 0.499, 0.954, 0.678]
+    assert ns == [50, 100, 50, 50]
     assert [mu for _, mu, _ in calls] == [143.92, 33.465, 225.82, 68.753]
     starts = [g for _, _, g in calls]
     assert starts[0] == 0.38 and starts[1] == pytest.approx(0.401) and starts[2] == pytest.approx(0.401)
@@ -62,9 +74,10 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     U = 0.401 * 0.2794 * 239.3 * math.sqrt(143.92)     # V* b_s omega_alpha sqrt(mu)
     row = next(line for line in text.splitlines() if line.startswith("| 0.901 |"))
     assert f"{100 * (0.401 / 0.37 - 1):+.1f} %" in row and f"{U:.1f}" in row
-    assert f"{100 * (0.42 / 0.4225 - 1):+.1f} %" in row
+    assert f"{100 * (0.42 / 0.4225 - 1):+.1f} %" in row and row.startswith("| 0.901 | 143.92 | 50 |")
+    assert any(line.startswith("| 0.499 | 33.465 | 100 |") for line in text.splitlines())
     assert (tmp_path / study.out / "boundary.png").exists() and ctx.computed == 4
-    again, ctx2 = run_study(study, tmp_path, {"machs": "0.901,0.499,0.954,0.678", "start": 0.38}, quiet=True)
+    again, ctx2 = run_study(study, tmp_path, opts, quiet=True)
     assert ctx2.computed == 0 and ctx2.reused == 4 and len(calls) == 4
     # a start near the root wants a small first step: not part of a point's key, but its record says it
     run_study(study, tmp_path, {"machs": "0.96", "start": 0.38, "first_step": 0.02}, quiet=True)

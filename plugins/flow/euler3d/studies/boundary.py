@@ -5,7 +5,11 @@ search), each at its own mass ratio from the case's ``[published]`` table (optio
 ``published``; ``case``: the case's one), each a stored unit (kind ``flutter``) reused by a later run
 with the same configuration and started from the root of the nearest Mach number already found, so
 the default order (0.901 outwards) continues each search from its neighbour's root.  The time step is
-the case's reference flutter period over ``n_per_period`` at every point.  Writes ``boundary.md``,
+the case's reference flutter period over ``n_per_period``, or over a point's own N (option ``n_at``):
+at M 0.499 the wing is the lightest against its air (mu 33.5, a quarter of M 0.901's 143.9), the
+coupling the strongest, and HLM4 at N = 50 diverged there at V* 0.4585 with a mode at 8.3 omega_alpha
+(no structural mode's frequency: a numerical one, stored under ``units/flutter-run/``), so that point
+takes N = 100.  Writes ``boundary.md``,
 ``boundary.csv`` and ``boundary.png``: V*_f and omega_f / omega_alpha beside the experiment's (Yates
 1987), their differences, and the flutter point in metres per second and hertz.
 
@@ -25,7 +29,7 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "boundary_config", "boundary_points", "run", "with_mesh"]
+__all__ = ["STUDY", "boundary_config", "boundary_points", "n_at", "run", "with_mesh"]
 
 VERSION = "euler3d-boundary-1"
 
@@ -34,30 +38,48 @@ def _published(case) -> dict[float, dict]:
     return {round(float(p["mach"]), 3): p for p in case.published.get("flutter_points", [])}
 
 
-def boundary_points(case, machs: list[float], mass_ratio: str) -> list:
+def n_at(text: str) -> dict[float, int]:
+    """``"0.499:100"`` as ``{0.499: 100}``: the steps per flutter period of the points that want their own."""
+    out = {}
+    for item in (t.strip() for t in text.split(",") if t.strip()):
+        m, _, n = item.partition(":")
+        try:
+            out[round(float(m), 3)] = int(n)
+        except ValueError:
+            raise SettingsError(f"option 'n_at': expected MACH:N pairs, got {item!r}") from None
+        if out[round(float(m), 3)] < 1:
+            raise SettingsError(f"option 'n_at': N must be positive, got {item!r}")
+    return out
+
+
+def boundary_points(case, machs: list[float], mass_ratio: str, n_per_period_at: dict[float, int] | None = None
+                    ) -> list:
     """The :class:`~benchsuite.boundary.BoundaryPoint` of each Mach number: with the published point's
-    mass ratio (``published``; a Mach number the table lacks is an error) or the case's (``case``)."""
+    mass ratio (``published``; a Mach number the table lacks is an error) or the case's (``case``),
+    and its own steps per flutter period where ``n_per_period_at`` names them."""
     from benchsuite.boundary import BoundaryPoint
 
     if mass_ratio not in ("published", "case"):
         raise SettingsError(f"option 'mass_ratio': 'published' or 'case', got {mass_ratio!r}")
-    table = _published(case)
+    table, own_n = _published(case), n_per_period_at or {}
     out = []
     for M in machs:
+        n = own_n.get(round(float(M), 3))
         if mass_ratio == "case":
-            out.append(BoundaryPoint(float(M)))
+            out.append(BoundaryPoint(float(M), None, n))
             continue
         p = table.get(round(float(M), 3))
         if p is None:
             raise SettingsError(f"euler3d-boundary: case {case.name!r} publishes no flutter point at M {M:g} "
                                 f"(it has {', '.join(f'{m:g}' for m in sorted(table))}); use --set mass_ratio=case")
-        out.append(BoundaryPoint(float(M), float(p["mu"])))
+        out.append(BoundaryPoint(float(M), float(p["mu"]), n))
     return out
 
 
 def boundary_config(case, point, scheme: str, n_per_period: int, periods: float, xtol: float) -> dict:
     """What one flutter point depends on: the case at the point (its structure with the point's mass
-    ratio), the scheme, N, the run length, the root's tolerance and every solver setting."""
+    ratio), the scheme, N (the point's own, else ``n_per_period``), the run length, the root's
+    tolerance and every solver setting."""
     from benchsuite.api import resolve_settings, stored_settings
     from benchsuite.boundary import point_case
     from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
@@ -66,7 +88,8 @@ def boundary_config(case, point, scheme: str, n_per_period: int, periods: float,
     settings = stored_settings(Euler3D.settings_spec, resolve_settings(
         "euler3d", Euler3D.settings_spec, c.solver_settings.get("euler3d", {})))
     return dict(case=c.name, structure=dict(c.structure), mach=float(c.mach), perturbation=dict(c.perturbation),
-                flutter_frequency=float(c.flutter_frequency), scheme=scheme, n_per_period=int(n_per_period),
+                flutter_frequency=float(c.flutter_frequency), scheme=scheme,
+                n_per_period=int(point.n_per_period or n_per_period),
                 periods=float(periods), xtol=float(xtol), settings=settings, version=f"{SCHEME_VERSION}/{VERSION}")
 
 
@@ -80,7 +103,7 @@ def run(ctx: StudyContext) -> dict:
     case, prefix = with_mesh(case, o["mesh"])
     scheme, n_per_period, xtol = o["scheme"], int(o["n_per_period"]), float(o["xtol"])
     periods = float(o["periods"] or case.periods)
-    points = boundary_points(case, floats(o["machs"], "machs"), o["mass_ratio"])
+    points = boundary_points(case, floats(o["machs"], "machs"), o["mass_ratio"], n_at(o["n_at"]))
     recs = search_boundary(ctx, case, "euler3d", points, scheme, n_per_period, periods, xtol, o["start"] or None,
                            lambda p: boundary_config(case, p, scheme, n_per_period, periods, xtol),
                            first_step=float(o["first_step"]))
@@ -108,6 +131,7 @@ def with_mesh(case, mesh: str):
 
 def _rows(case, recs: list[dict]) -> list[dict]:
     """Each point beside the experiment's, with its dimensional flutter speed and frequency."""
+    from benchsuite.boundary import runs_wall_time
     from benchsuite.structure import structure_from_case
     from benchsuite_plugins.flow.euler3d.scaling import WingScaling
 
@@ -119,8 +143,9 @@ def _rows(case, recs: list[dict]) -> list[dict]:
         mu = float(r.get("mu", case.structure["mu"]))
         v, w = r["flutter_speed_index"], r["flutter_frequency"]
         exp = table.get(round(r["mach"], 3), {})
-        row = dict(mach=r["mach"], mu=mu, vstar=v, frequency=w, status=r["status"], runs=len(r["runs"]),
-                   wall_time_s=sum(float(x.get("wall_time_s") or 0.0) for x in r["runs"]), reused=r.get("reused", False),
+        row = dict(mach=r["mach"], mu=mu, n_per_period=r.get("n_per_period"), vstar=v, frequency=w,
+                   status=r["status"], runs=len(r["runs"]),
+                   wall_time_s=runs_wall_time(r["runs"]), reused=r.get("reused", False),
                    exp_vstar=exp.get("flutter_speed_index"), exp_frequency=exp.get("frequency_ratio"),
                    exp_mu=exp.get("mu"))
         if v is not None and w is not None:
@@ -140,9 +165,12 @@ def _num(x, spec: str) -> str:
 
 def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, periods, xtol, mass_ratio,
            prefix: str = "") -> None:
-    csv = ["mach,mu,flutter_speed_index,frequency_ratio,speed_m_s,frequency_hz,status,runs,wall_time_s,"
+    for r in rows:
+        r["n_per_period"] = int(r.get("n_per_period") or n_per_period)
+    csv = ["mach,mu,n_per_period,flutter_speed_index,frequency_ratio,speed_m_s,frequency_hz,status,runs,wall_time_s,"
            "experiment_flutter_speed_index,experiment_frequency_ratio"]
-    csv += [",".join([f"{r['mach']:g}", f"{r['mu']:g}", _num(r["vstar"], ".6g"), _num(r["frequency"], ".6g"),
+    csv += [",".join([f"{r['mach']:g}", f"{r['mu']:g}", str(r["n_per_period"]), _num(r["vstar"], ".6g"),
+                      _num(r["frequency"], ".6g"),
                       _num(r.get("speed_m_s"), ".5g"), _num(r.get("frequency_hz"), ".5g"), r["status"],
                       str(r["runs"]), f"{r['wall_time_s']:.0f}", _num(r["exp_vstar"], "g"),
                       _num(r["exp_frequency"], "g")]).replace("—", "") for r in rows]
@@ -151,17 +179,19 @@ def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, peri
     md = [*ctx.header(f"{case.name} on `euler3d`: the flutter boundary across the Mach number"),
           f"- Case: {case.title}",
           f"- Flutter searches (`benchsuite.boundary`, the framework's one search): {scheme}, N = {n_per_period} "
-          f"steps per reference flutter period (omega_f / omega_alpha = {case.flutter_frequency:g}), {periods:g} "
+          f"steps per reference flutter period (omega_f / omega_alpha = {case.flutter_frequency:g}; a point's own "
+          f"in the N column where it differs), {periods:g} "
           f"periods a run, the root to a relative {xtol:g}; mesh {mesh}; mass ratio "
           + ("each point's published one" if mass_ratio == "published" else f"the case's, {case.structure['mu']:g}"),
           f"- The experiment: {case.published.get('source', '—')}",
           "- Each point is a unit under `units/flutter/` (reused when its configuration is unchanged), each of its "
           "runs one under `units/flutter-run/`; `s`: the wall time of its runs (one or two processes at a time on "
           "this machine's two cores)", "",
-          "| Mach | mu | V*_f | experiment | difference | omega_f / omega_alpha | experiment | difference | U_f (m/s) "
-          "| f_f (Hz) | status | runs | s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| Mach | mu | N | V*_f | experiment | difference | omega_f / omega_alpha | experiment | difference "
+          "| U_f (m/s) | f_f (Hz) | status | runs | s |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        md.append(f"| {r['mach']:g} | {r['mu']:g} | {_num(r['vstar'], '.4f')} | {_num(r['exp_vstar'], '.4f')} | "
+        md.append(f"| {r['mach']:g} | {r['mu']:g} | {r['n_per_period']} | {_num(r['vstar'], '.4f')} | "
+                  f"{_num(r['exp_vstar'], '.4f')} | "
                   f"{_pct(r['vstar'], r['exp_vstar'])} | {_num(r['frequency'], '.4f')} | "
                   f"{_num(r['exp_frequency'], '.4f')} | {_pct(r['frequency'], r['exp_frequency'])} | "
                   f"{_num(r.get('speed_m_s'), '.1f')} | {_num(r.get('frequency_hz'), '.2f')} | {r['status']}"
@@ -215,6 +245,8 @@ STUDY = Study(
              "mass_ratio": Setting("published", "each point's published mass ratio, or the case's", ("published", "case")),
              "scheme": Setting("hlm4", "coupling scheme"),
              "n_per_period": Setting(50, "steps per reference flutter period"),
+             "n_at": Setting("0.499:100", "MACH:N pairs, comma-separated: the points that take their own steps "
+                                          "per reference flutter period (module notes)"),
              "periods": Setting(0.0, "reference flutter periods a run (0: the case's)"),
              "xtol": Setting(1e-3, "relative tolerance of each search's root"),
              "start": Setting(0.0, "the first search's starting V* (0: the case's)"),
