@@ -44,3 +44,49 @@ def test_the_steady_cache_round_trips_and_refuses_another_shape(tmp_path):
     assert load_steady(tmp_path / "missing.npy", (4, 3, 4)) is None
     (tmp_path / "s.json").write_text("{not json")
     assert load_steady(tmp_path / "s.npy", (4, 3, 4)) is None
+
+
+def _has_cuda() -> bool:
+    import shutil
+
+    return shutil.which("nvidia-smi") is not None
+
+
+@pytest.mark.skipif(_has_cuda(), reason="a CUDA device is here: arch=cuda runs (issue 16: never required)")
+@pytest.mark.parametrize("case, solver", [("isogai-a", "euler2d"), ("agard445.6", "euler3d")])
+def test_arch_cuda_without_a_device_is_one_clear_line_and_exit_2(case, solver, tmp_path):
+    """Taichi asked for CUDA where there is none falls back to the CPU with a warning only; the
+    solvers' ``arch=cuda`` refuses instead (a user asked for the GPU), before any flow is computed,
+    with nothing stored."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, BENCHSUITE_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-m", "benchsuite", "run", "--case", case, "--solver", solver,
+                          "--set", "arch=cuda", "--scheme", "hlm4"], env=env, capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert out.returncode == 2, out.stderr[-2000:]
+    errors = [line for line in out.stderr.splitlines() if line.startswith("error:")]
+    assert errors == ["error: arch=cuda: Taichi finds no CUDA device on this machine (it would run on the CPU); "
+                      "use arch=cpu"]
+    assert not list((tmp_path / "cache").rglob("*.npz")) and not (tmp_path / "results").exists()
+
+
+def test_a_process_runs_taichi_on_one_arch():
+    """Taichi initialises once a process: a solver asking for another backend afterwards is an error
+    naming both, not a silent run on the first; the default arch is the CPU and leaves keys alone."""
+    from benchsuite.api import stored_settings
+    from benchsuite.errors import SettingsError
+    from benchsuite_plugins.flow.euler3d.solver import Euler3D
+    from benchsuite_plugins.flow.fv.taichi_setup import ensure_taichi, taichi_arch
+
+    ensure_taichi()
+    assert taichi_arch() == "cpu"
+    ensure_taichi(arch="cpu")
+    with pytest.raises(SettingsError, match="runs on cpu in this process"):
+        ensure_taichi(arch="cuda")
+    with pytest.raises(SettingsError, match="arch: one of cpu, cuda"):
+        ensure_taichi(arch="metal")
+    assert "arch" not in stored_settings(Euler3D.settings_spec, Euler3D().settings)
+    assert stored_settings(Euler3D.settings_spec, Euler3D(arch="cuda").settings)["arch"] == "cuda"

@@ -104,6 +104,7 @@ from benchsuite_plugins.flow.fv.driver import (
     steady_iterations,
 )
 from benchsuite_plugins.flow.fv.dual_time import bdf_step
+from benchsuite_plugins.flow.fv.taichi_setup import ensure_taichi
 
 __all__ = ["Euler2D", "FlowDivergedError", "benchsuite_flow_solvers"]
 
@@ -236,6 +237,7 @@ class Euler2D(DualTimeSolver):
         same = (self.kernels is not None and self.mesh is mesh
                 and bool(self.kernels.transparent_wall) == bool(transparent_wall))
         if not same:
+            ensure_taichi(arch=s["arch"])
             self.mg = Multigrid(mesh, s["multigrid"], s["cycle"], transparent_wall=transparent_wall)
             self.kernels = self.mg.fine
             self.mesh = mesh

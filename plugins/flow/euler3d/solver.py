@@ -97,6 +97,7 @@ from benchsuite_plugins.flow.fv.driver import (
     steady_iterations,
 )
 from benchsuite_plugins.flow.fv.dual_time import bdf_step
+from benchsuite_plugins.flow.fv.taichi_setup import ensure_taichi
 
 __all__ = ["Euler3D", "FlowDivergedError", "benchsuite_flow_solvers"]
 
@@ -169,6 +170,7 @@ class Euler3D(DualTimeSolver):
         key = (case.name, case.source, self.settings["mesh"], self.settings["multigrid"], self.settings["cycle"],
                tuple(sorted(grid_changes.items())))
         if self._case_key != key:
+            ensure_taichi(arch=self.settings["arch"])
             t0 = time.perf_counter()
             mesh = make_mesh(self.settings["mesh"], **grid_changes)
             note(f"euler3d: {mesh.level} mesh, {mesh.ni} x {mesh.nj} x {mesh.nk} = {mesh.n_cells} cells "

@@ -39,6 +39,9 @@ def common_settings(solver: str, pseudo_max_iter: int, steady_drop: float, stead
         "steady_drop": Setting(steady_drop, "steady state: residual drop"),
         "steady_max_iter": Setting(steady_max_iter, "steady state: cap on iterations (not reaching the drop is an error)"),
         "steady_cache": Setting(True, f"keep steady solutions on disk under $BENCHSUITE_CACHE_DIR/{solver}"),
+        # came after stored results; on the CPU, the default, the numerics are unchanged
+        "arch": Setting("cpu", "Taichi backend: cpu, or cuda where a CUDA device exists (a process runs on one; "
+                               "never needed by the tests)", ("cpu", "cuda"), keyed_at_default=False),
     }
 
 
