@@ -205,3 +205,31 @@ def test_order_needs_a_linear_solver(capsys, monkeypatch):
     monkeypatch.setattr(Theodorsen, "monolithic_matrix", lambda self, *a: None)
     assert main(["order", "--schemes", "hlm4"]) == ExitCode.USAGE_ERROR
     assert "not linear" in capsys.readouterr().err
+
+
+def test_sweep_xtol_and_first_step_reach_every_search(tmp_path, capsys):
+    """``sweep --xtol --first-step``: the plan's and every flutter unit's search carry them (so the
+    units are their own), the searches stop at the looser tolerance in fewer runs, and the root moves by
+    less than that tolerance (the case's reference: its exact linear flutter point)."""
+    import json as _json
+
+    from benchsuite.store import ResultsStore
+
+    def sweep(*extra):
+        res = tmp_path / ("r" + "".join(extra).replace("-", "").replace(".", ""))
+        rc = main(["sweep", "--case", "typical-section", "--solver", "theodorsen", "--schemes", "hlm2",
+                   "--n-per-period", "40", "--tables", "convergence", "--executor", "serial", "--results", str(res),
+                   "--reports", str(tmp_path / "rep"), "--no-report", "--json", *extra])
+        capsys.readouterr()
+        assert rc == ExitCode.OK
+        recs = [r for r in (_json.loads(p.read_text()) for p in res.rglob("*.json")) if r.get("kind") == "flutter"]
+        assert len(recs) == 1
+        return recs[0]
+
+    tight, loose = sweep(), sweep("--xtol", "1e-4", "--first-step", "0.02")
+    assert tight["config"]["search"]["xtol"] == 1e-8 and tight["config"]["search"]["step"] == 0.01
+    assert loose["config"]["search"]["xtol"] == 1e-4 and loose["config"]["search"]["step"] == 0.02
+    assert loose["result"]["n_runs"] < tight["result"]["n_runs"]
+    v0, v1 = tight["result"]["flutter_speed_index"], loose["result"]["flutter_speed_index"]
+    assert abs(v1 / v0 - 1.0) < 1e-4
+    assert main(["sweep", "--case", "typical-section", "--xtol", "0", "--dry-run"]) == ExitCode.USAGE_ERROR

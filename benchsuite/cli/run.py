@@ -208,7 +208,7 @@ def cmd_flutter(args) -> int:
             # as a zero (or any digits) the search did not resolve
             from benchsuite.flutter import DEFAULT_SEARCH
 
-            e, tol = res.flutter_speed_index / vref - 1.0, DEFAULT_SEARCH["xtol"]
+            e, tol = res.flutter_speed_index / vref - 1.0, search.get("xtol", DEFAULT_SEARCH["xtol"])
             out["relative_error"] = e
             out["relative_error_resolution"] = tol
             out["relative_error_text"] = f"< {tol:g}" if abs(e) < tol else f"{e:+.3e}"

@@ -7,14 +7,14 @@ import os
 
 from benchsuite import report, sweep
 from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
-                                   check_cache_dir, command_line, console, output_dir)
+                                   check_cache_dir, command_line, console, output_dir, positive)
 from benchsuite.config import setting
 from benchsuite.errors import ExitCode
 from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
 from benchsuite.sweep.estimate import plan_sweep
-from benchsuite.sweep import DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
+from benchsuite.sweep import DEFAULT_SEARCH, DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
 
 
 def add_cli(subparsers) -> None:
@@ -29,6 +29,11 @@ def add_cli(subparsers) -> None:
     p.add_argument("--periods", type=float, default=None, help="flutter periods of each run of a search (default: the case's)")
     p.add_argument("--search-start", type=float, default=None, metavar="V*",
                    help="where every flutter search starts (default: the case's reference V*_f for the solver)")
+    p.add_argument("--xtol", type=positive(float, "--xtol"), default=None,
+                   help=f"relative tolerance of each flutter search's root (default {DEFAULT_SEARCH['xtol']:g}; "
+                        "a 3D solver's identified growth rates resolve a root to about 1e-4)")
+    p.add_argument("--first-step", type=positive(float, "--first-step"), default=None,
+                   help=f"each search's first relative bracketing step (default {DEFAULT_SEARCH['step']:g})")
     p.add_argument("--stability-periods", type=float, default=None, help=f"periods of a stability run (default {DEFAULT_STABILITY['periods']:g})")
     p.add_argument("--stability-fraction", type=float, default=None, help=f"sub-critical V*/V_f (default {DEFAULT_STABILITY['fraction']:g})")
     p.add_argument("--stability-tolerance", type=float, default=None,
@@ -59,7 +64,8 @@ def cmd_sweep(args) -> int:
     case, solver_cls, solver_settings = setup_from_args(args)
     plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
                      tables=args.tables, periods=args.periods, solver_settings=solver_settings,
-                     stability=_stability_overrides(args), search_start=args.search_start)
+                     stability=_stability_overrides(args), search_start=args.search_start,
+                     search={k: v for k, v in (("xtol", args.xtol), ("step", args.first_step)) if v is not None})
     results = output_dir(setting("results", args.results, DEFAULT_RESULTS), "--results")
     reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
     check_cache_dir()
