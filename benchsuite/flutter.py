@@ -295,15 +295,17 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     b = toward(a, h)
     gb = g(b)
     tol = xtol * v0
-    if gb != ga:                                       # V0 may already be within tol of the root
+    if gb != ga and b not in blown:                    # V0 may already be within tol of the root
         x = a - ga * (b - a) / (gb - ga)
         if abs(x - a) <= tol and abs(ga) <= abs(gb):
             return result("ok", x, a)
     while (ga > 0) == (gb > 0):
-        if gb != ga and abs(gb) < abs(ga):             # approaching the root from one side: where the secant
-            x = b - gb * (b - a) / (gb - ga)           # puts it within tol of the last run, that is the root
-            if abs(x - b) <= tol:                      # (as in the refinement below; a run closer to it
-                return result("ok", x, b)              # than tol would add nothing but its cost)
+        # approaching the root from one side: where the secant puts it within tol of the last run, that
+        # is the root (as in the refinement below; a run closer to it than tol would add nothing but its cost)
+        if gb != ga and abs(gb) < abs(ga) and not {a, b} & blown:
+            x = b - gb * (b - a) / (gb - ga)
+            if abs(x - b) <= tol:
+                return result("ok", x, b)
         if b in (lo_lim, hi_lim):
             return result("not-bracketed" if up else "unstable", None)
         h *= grow
@@ -320,20 +322,23 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
     lo, glo, hi, ghi = (a, ga, b, gb) if a < b else (b, gb, a, ga)
     xp, gp, xc, gc = a, ga, b, gb                       # the two latest points, newest last
     slow = 0
+
+    def falsi() -> float:
+        """Regula falsi between the bracket's ends, or their midpoint where an end diverged."""
+        return 0.5 * (lo + hi) if lo in blown or hi in blown else lo - glo * (hi - lo) / (ghi - glo)
+
     for _ in range(max_iter):
         trusted = xp not in blown and xc not in blown
         if trusted:
             x = xc - gc * (xc - xp) / (gc - gp) if gc != gp else 0.5 * (lo + hi)   # secant
-        elif lo not in blown and hi not in blown:
-            x = lo - glo * (hi - lo) / (ghi - glo)      # a diverged run's growth is no slope: the bracket's
         else:
-            x = 0.5 * (lo + hi)                         # regula falsi, or bisection toward a diverged end
+            x = falsi()                                 # a diverged run's growth is no slope
         if trusted and slow < 2 and abs(x - xc) <= tol:
             return result("ok", x, xc)                  # converged, even on a bracket's end (a run at the root)
         if slow >= 2:
             x, slow = 0.5 * (lo + hi), 0                # |g| not halving: bisect
         if not lo < x < hi:
-            x = lo - glo * (hi - lo) / (ghi - glo)      # regula falsi inside the bracket
+            x = falsi()                                 # regula falsi inside the bracket
             if not lo < x < hi:
                 x = 0.5 * (lo + hi)
         if abs(x - xc) <= tol:
@@ -349,7 +354,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
                 growing_run(runs, lo if glo > 0 else hi)["frequency"], omega_ref):
             # what grows beyond the root is a parasitic mode: not a flutter point, however precisely pinned
             best = lo if abs(glo) < abs(ghi) else hi
-            return result("ok", lo - glo * (hi - lo) / (ghi - glo), best, parasitic_stop=True)
+            return result("ok", falsi(), best, parasitic_stop=True)
         gx = g(x)
         if gx == 0.0:
             return result("ok", x)

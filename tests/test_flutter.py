@@ -1,3 +1,5 @@
+import math
+
 import pytest
 
 from benchsuite.flutter import find_flutter
@@ -231,3 +233,45 @@ def test_a_diverged_run_is_no_secant_point(monkeypatch):
     assert res.status == "ok" and res.flutter_speed_index == pytest.approx(root, abs=1e-3 * 0.3846)
     assert any(r["status"] == "diverged" for r in res.runs)
     assert len(vs) == 7, vs
+
+
+@pytest.mark.parametrize("root", [0.43, 0.445, 0.46, 0.50])
+def test_a_diverged_bracket_end_never_sets_the_root(monkeypatch, root):
+    """Hard flutter whose runs diverge just above the root (0.001-0.01 past it, the branch flat up to
+    a knee 0.005-0.02 below it): the diverged end's inflated growth (+0.34) enters no secant and no
+    regula falsi (it would put the next speed on the bracket's decaying end and end the search there,
+    up to 15 tolerances off: root 0.445, diverged at 0.447, returned 0.4394), so every root is found
+    within two tolerances (a review's probe of 2,220 such shapes found none further)."""
+    import types
+
+    import numpy as np
+
+    from benchsuite import flutter, search_runs
+    from benchsuite.simulate import flutter_frequency
+
+    c = resolve_case("typical-section")
+    flow = make_solver(c, "theodorsen")
+    wf = flutter_frequency(c, flow)
+    shape = {}
+
+    def growth(v):
+        knee = root - shape["knee"]
+        return -0.0275 + 0.0275 / (root - knee) * max(v - knee, 0.0)
+
+    def response(case, flow_, scheme, vstar, **kw):
+        return types.SimpleNamespace(vstar=vstar, status="diverged" if vstar > root + shape["blow"] else "ok",
+                                     reason="", t=np.zeros(17), fluid_solves=1, startup_fluid_solves=0,
+                                     pseudo_iterations=0, wall_time_s=0.0, fluid_wall_time_s=0.0,
+                                     period=2 * np.pi / wf, n_per_period=50)
+
+    monkeypatch.setattr(flutter, "simulate", response)
+    monkeypatch.setattr(search_runs, "_identify", lambda resp: (
+        (0.34, 5.2 * wf) if resp.vstar > root + shape["blow"] else (growth(resp.vstar), wf)))
+    errors = []
+    for knee in (0.005, 0.02):
+        for blow in (0.001, 0.003, 0.01):
+            for v0, step in ((0.3846, 0.03), (0.40, 0.01)):
+                shape.update(knee=knee, blow=blow)
+                res = find_flutter(c, flow, "hlm4", 50, vstar_guess=v0, step=step, xtol=1e-3)
+                errors.append((res.root - root) / (1e-3 * v0) if res.root is not None else math.inf)
+    assert max(abs(e) for e in errors) <= 2.0, errors

@@ -271,7 +271,8 @@ class Euler3D(DualTimeSolver):
         s = self.settings
         payload = dict(code=code_digest(), mesh=self.mesh.digest(), level=self.mesh.level,
                        mach=round(self.mach, 12), alpha0=round(float(s["alpha0"]), 12), k2=s["k2"], k4=s["k4"],
-                       steady_drop=s["steady_drop"], cfl=s["cfl"], smoothing=s["smoothing"])
+                       steady_drop=s["steady_drop"], cfl=s["cfl"], smoothing=s["smoothing"],
+                       **({} if s["arch"] == "cpu" else {"arch": s["arch"]}))   # another backend's round-off
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
 
     def steady_shape(self) -> tuple[int, ...]:
