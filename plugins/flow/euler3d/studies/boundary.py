@@ -231,7 +231,9 @@ def _figure(ctx, case, rows, scheme, n_per_period, mesh, prefix) -> None:
     for a in ax:
         a.grid(alpha=0.3)
     ax[0].legend(fontsize=8)
-    ctx.save_figure(fig, f"{prefix}boundary.png", f"{case.name}: flutter boundary on euler3d ({mesh} mesh), N = {n_per_period}")
+    own = ", ".join(f"M {r['mach']:g}: {r['n_per_period']}" for r in rows if r["n_per_period"] != n_per_period)
+    ctx.save_figure(fig, f"{prefix}boundary.png", f"{case.name}: flutter boundary on euler3d ({mesh} mesh), "
+                                                   f"N = {n_per_period}" + (f" ({own})" if own else ""))
 
 
 STUDY = Study(
