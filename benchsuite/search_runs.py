@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["RUN_KEYS", "FlutterRun", "run_summary", "stored_runs"]
+__all__ = ["RUN_KEYS", "FlutterRun", "run_summary"]
 
 
 # -- one run of a search ------------------------------------------------------------------------------
@@ -61,33 +60,3 @@ class FlutterRun:
         names = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in d.items() if k in names})
 
-
-# -- a search's runs in a store ------------------------------------------------------------------------
-def stored_runs(store, base: dict, history: Callable[[Any], dict] | None = None
-                ) -> Callable[[float, Callable[[], dict]], dict]:
-    """A flutter search's ``run_cache`` (:func:`benchsuite.flutter.flutter_search`) in ``store`` (a
-    :class:`benchsuite.store.ResultsStore`): each run a record of kind ``flutter-run`` keyed by ``base``
-    (what the run depends on: case, solver and settings, scheme, N, run length) and the run's ``vstar``,
-    loaded where stored (a record that cannot be trusted is computed again), else computed and stored
-    with its provenance.  ``history(response) -> arrays`` keeps the run's time history beside it (and
-    its ``dof_names`` and ``dt`` in the record); without it only the summary is kept."""
-    from benchsuite.store import CorruptResult, provenance
-
-    def cache(v: float, compute: Callable[[], dict]) -> dict:
-        cfg = {**base, "kind": "flutter-run", "vstar": float(v)}
-        try:
-            rec = store.load(cfg)
-        except CorruptResult:
-            rec = None
-        if rec is not None:
-            return dict(rec.result)
-        out = dict(compute())
-        resp = out.pop("_response", None)
-        arrays = None
-        if history is not None and resp is not None:
-            out.update(dof_names=list(resp.dof_names), dt=resp.dt)
-            arrays = history(resp)
-        store.save(cfg, out, arrays, meta=provenance())
-        return out
-
-    return cache

@@ -35,7 +35,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -243,3 +243,33 @@ class ResultsStore:
         if not isinstance(doc, dict) or "plan" not in doc:
             raise CorruptResult(f"{path}: not a sweep manifest (no 'plan')")
         return doc
+
+
+# -- a search's runs in a store ------------------------------------------------------------------------
+def stored_runs(store, base: dict, history: Callable[[Any], dict] | None = None
+                ) -> Callable[[float, Callable[[], dict]], dict]:
+    """A flutter search's ``run_cache`` (:func:`benchsuite.flutter.flutter_search`) in ``store`` (a
+    :class:`ResultsStore`): each run a record of kind ``flutter-run`` keyed by ``base``
+    (what the run depends on: case, solver and settings, scheme, N, run length) and the run's ``vstar``,
+    loaded where stored (a record that cannot be trusted is computed again), else computed and stored
+    with its provenance.  ``history(response) -> arrays`` keeps the run's time history beside it (and
+    its ``dof_names`` and ``dt`` in the record); without it only the summary is kept."""
+
+    def cache(v: float, compute: Callable[[], dict]) -> dict:
+        cfg = {**base, "kind": "flutter-run", "vstar": float(v)}
+        try:
+            rec = store.load(cfg)
+        except CorruptResult:
+            rec = None
+        if rec is not None:
+            return dict(rec.result)
+        out = dict(compute())
+        resp = out.pop("_response", None)
+        arrays = None
+        if history is not None and resp is not None:
+            out.update(dof_names=list(resp.dof_names), dt=resp.dt)
+            arrays = history(resp)
+        store.save(cfg, out, arrays, meta=provenance())
+        return out
+
+    return cache

@@ -221,12 +221,12 @@ def cmd_flutter(args) -> int:
 
 
 def run_store(root: str, case, flow, scheme: str, n: int, periods: float):
-    """A flutter search's run cache under ``root`` (:func:`benchsuite.search_runs.stored_runs`, one
+    """A flutter search's run cache under ``root`` (:func:`benchsuite.store.stored_runs`, one
     ``flutter-run`` record a run under ``root/flutter-run/``) keyed by the case, the flow solver and its
     settings, the scheme, N and the run length (what a run depends on; the search's tolerance and start
     choose which runs, so they are not in a key) and the run's V*."""
     from benchsuite.api import stored_settings
-    from benchsuite.search_runs import stored_runs
+    from benchsuite.store import stored_runs
     from benchsuite.sweep.plan import case_config
     from benchsuite.validate import UnitStore
 

@@ -102,8 +102,7 @@ def _run_store(config: dict, runs: str):
     not run it itself (it was stored)."""
     from types import SimpleNamespace
 
-    from benchsuite.search_runs import stored_runs
-    from benchsuite.store import ResultsStore
+    from benchsuite.store import ResultsStore, stored_runs
 
     store = ResultsStore(runs)
     samples = config["history_samples_per_period"]
