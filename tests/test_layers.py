@@ -23,7 +23,7 @@ LAYERS = {
     "runs": {"simulate", "analysis", "flutter", "search_runs", "boundary", "verification", "overrides", "convergence",
              "linear_stability", "pencil"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
-    "cli": {"cli", "__main__"},
+    "cli": {"cli"},
 }
 RANK = {name: rank for rank, names in enumerate(LAYERS.values()) for name in names}
 

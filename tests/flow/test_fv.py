@@ -63,7 +63,7 @@ def test_arch_cuda_without_a_device_is_one_clear_line_and_exit_2(case, solver, t
     import sys
 
     env = dict(os.environ, BENCHSUITE_CACHE_DIR=str(tmp_path / "cache"))
-    out = subprocess.run([sys.executable, "-m", "benchsuite", "run", "--case", case, "--solver", solver,
+    out = subprocess.run([sys.executable, "-m", "benchsuite.cli", "run", "--case", case, "--solver", solver,
                           "--set", "arch=cuda", "--scheme", "hlm4"], env=env, capture_output=True, text=True,
                          timeout=300, cwd=tmp_path)
     assert out.returncode == 2, out.stderr[-2000:]

@@ -1,7 +1,0 @@
-"""``python -m benchsuite``: the ``benchsuite`` command."""
-
-import sys
-
-from benchsuite.cli import main
-
-sys.exit(main())
