@@ -57,3 +57,14 @@ def test_the_agard_case_quotes_the_paper_s_wing_statements():
     assert set(lim) == {"ca-rk", "ia-rk", "hlm2", "hlm4", "ealm2", "ealm4"}
     assert "stable at 35" in lim["ia-rk"] and "unstable at 26" in lim["hlm2"] and "unstable at 52" in lim["ealm2"]
     assert any("N = 26" in n for n in c.published["notes"]) and "Figs. 10" in c.published["stability_source"]
+
+
+def test_published_natural_frequency_sets_are_read_and_checked(tmp_path):
+    """``[published.natural_frequencies_hz]``: named sets of a tested structure's frequencies (Hz)."""
+    c = load_case(_case(tmp_path, "[published.natural_frequencies_hz]\nmeasured = [9.6, 38.1]\n"))
+    assert c.published["natural_frequencies_hz"] == {"measured": [9.6, 38.1]}
+    for bad in ("measured = [9.6, -1.0]", "measured = []", 'measured = ["9.6"]', "measured = 9.6"):
+        with pytest.raises(CaseFileError, match="'natural_frequencies_hz' should be a table of lists of positive"):
+            load_case(_case(tmp_path, f"[published.natural_frequencies_hz]\n{bad}\n"))
+    assert load_case(case_dir() / "agard445.6.toml").published["natural_frequencies_hz"]["measured"] == \
+        [9.60, 38.10, 50.70, 98.50]   # Yates (1987), NASA TM-100492

@@ -125,13 +125,19 @@ def _published(path, table: dict) -> dict:
         elif key == "flutter_points":
             _flutter_points(path, value)
             continue
+        elif key == "natural_frequencies_hz":
+            ok = isinstance(value, dict) and all(
+                isinstance(v, list) and v and all(not isinstance(f, bool) and isinstance(f, (int, float)) and f > 0
+                                                  for f in v) for v in value.values())
         else:
             raise CaseFileError(f"{path}: [published] unknown key {key!r} (source, stability_source, notes, "
-                                "stability_limits, flutter_points)")
+                                "stability_limits, flutter_points, natural_frequencies_hz)")
         if not ok:
             raise CaseFileError(f"{path}: [published] key {key!r} should be "
-                                + {"notes": "a list of strings"}.get(key, "a string" if key.endswith("source") else
-                                                                      "a table of strings (scheme = \"as stated\")"))
+                                + {"notes": "a list of strings",
+                                   "natural_frequencies_hz": "a table of lists of positive numbers (set = [Hz, ...])"
+                                   }.get(key, "a string" if key.endswith("source") else
+                                         "a table of strings (scheme = \"as stated\")"))
     out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.items()}
     if "flutter_points" in out:
         out["flutter_points"] = [dict(p) for p in out["flutter_points"]]

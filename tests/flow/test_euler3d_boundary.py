@@ -41,6 +41,32 @@ def test_each_point_takes_its_published_mass_ratio(case):
         n_at("0.499=100")
 
 
+def test_a_published_frequency_set_replaces_the_stiffnesses(case):
+    """Option ``frequencies``: the modes' natural frequencies of the tested wing (Yates 1987, NASA
+    TM-100492: measured 9.60, 38.10, 50.70, 98.50 Hz; his finite-element model 9.599, 38.165, 48.348,
+    91.545 Hz) with the data's mode shapes and modal masses; ``data`` leaves the case (and so every
+    stored unit's key) as it is, whose stiffnesses give 9.54, 40.35, 50.22, 97.67 Hz (the data's README)."""
+    import numpy as np
+
+    from benchsuite.structure import structure_from_case
+    from benchsuite_plugins.flow.euler3d.studies.boundary import boundary_config, boundary_points, with_frequencies
+
+    def hz(c):
+        return structure_from_case(c).natural_frequencies() * 239.3 / (2 * math.pi)
+
+    assert with_frequencies(case, "data") == (case, "")
+    assert np.allclose(hz(case), [9.54, 40.35, 50.22, 97.67], atol=0.006)
+    for name, ref in (("measured", [9.60, 38.10, 50.70, 98.50]), ("yates-fe", [9.599, 38.165, 48.348, 91.545])):
+        c, prefix = with_frequencies(case, name)
+        assert prefix == f"{name}-frequencies/" and np.allclose(hz(c), ref, rtol=1e-12)
+        assert c.structure["generalized_masses"] == case.structure["generalized_masses"]
+        p = boundary_points(c, [0.901], "published")[0]
+        cfg, base = boundary_config(c, p, "hlm4", 50, 8.0, 1e-3), boundary_config(case, p, "hlm4", 50, 8.0, 1e-3)
+        assert cfg["structure"] != base["structure"] and "generalized_stiffnesses" not in cfg["structure"]
+    with pytest.raises(SettingsError, match="option 'frequencies'"):
+        with_frequencies(case, "nominal")
+
+
 def test_the_study_continues_from_the_nearest_root_and_reports_against_the_experiment(case, monkeypatch, tmp_path):
     """Stubbed searches return V*_f = 0.4 + (M - 0.9) and omega 0.42 at the mass ratio they were given:
     the order 0.901, 0.499, 0.954, 0.678 starts 0.499 and 0.954 from 0.901's root (not 0.954 from

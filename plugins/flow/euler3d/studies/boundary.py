@@ -19,6 +19,15 @@ periods at N = 50 on the coarse mesh alone on this machine's two cores, the M 0.
 machs=0.901,0.954``: the stored 0.901 seeds 0.954) and commit the units; a last call with all of them
 only writes the report.  ``--set mesh=medium`` searches on another mesh level (some eight times the
 cost a run) and writes ``medium/boundary.*`` beside the coarse report, from the same unit store.
+
+The modes' natural frequencies are the data's own (option ``frequencies``: ``data``, its finite-element
+stiffnesses: 9.54, 40.35, 50.22, 97.67 Hz), or a set the case's ``[published.natural_frequencies_hz]``
+table names, with the data's mode shapes and modal masses: ``measured`` (Yates 1987's ground vibration test: 9.60, 38.10,
+50.70, 98.50 Hz) or ``yates-fe`` (Yates' finite-element model, the set most published computations
+use: 9.599, 38.165, 48.348, 91.545 Hz), each mode's stiffness then ``m_i omega_i^2``.  The data's first
+torsion is 5.9 % stiffer than the tested wing's, and V* is normalised by the measured torsion
+frequency (omega_alpha = 239.3 rad/s), so the choice moves V*_f and omega_f / omega_alpha; another
+set's report goes to ``<set>-frequencies/boundary.*`` (after a mesh level's folder).
 """
 
 from __future__ import annotations
@@ -29,7 +38,8 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "boundary_config", "boundary_points", "n_at", "run", "with_mesh"]
+__all__ = ["STUDY", "boundary_config", "boundary_points", "n_at", "run", "with_frequencies",
+           "with_mesh"]
 
 VERSION = "euler3d-boundary-1"
 
@@ -101,6 +111,8 @@ def run(ctx: StudyContext) -> dict:
     o = ctx.options
     case = resolve_case(o["case"])
     case, prefix = with_mesh(case, o["mesh"])
+    case, own = with_frequencies(case, o["frequencies"])
+    prefix += own
     scheme, n_per_period, xtol = o["scheme"], int(o["n_per_period"]), float(o["xtol"])
     periods = float(o["periods"] or case.periods)
     points = boundary_points(case, floats(o["machs"], "machs"), o["mass_ratio"], n_at(o["n_at"]))
@@ -127,6 +139,28 @@ def with_mesh(case, mesh: str):
         raise SettingsError(f"option 'mesh': one of {', '.join(LEVELS)}, got {mesh!r}")
     settings = {**case.solver_settings, "euler3d": {**case.solver_settings.get("euler3d", {}), "mesh": mesh}}
     return dataclasses.replace(case, solver_settings=settings), f"{mesh}/"
+
+
+def with_frequencies(case, which: str):
+    """The case with its modes' natural frequencies from the ``[published]`` set ``which`` names, each
+    stiffness ``m_i omega_i^2`` (``data``: the case as it is), and the report's folder prefix
+    (``<set>-frequencies/``; '' for the data's).  The mode shapes and modal masses stay the data's; the
+    structure's configuration (in every unit's key) then carries the frequencies instead of the
+    stiffnesses, so the data's units keep their keys."""
+    import dataclasses
+
+    if which == "data":
+        return case, ""
+    sets = case.published.get("natural_frequencies_hz", {})
+    hz, n = sets.get(which), len(case.structure.get("generalized_masses", []))
+    if hz is None:
+        raise SettingsError(f"option 'frequencies': data or a set case {case.name!r} publishes "
+                            f"({', '.join(sets) or 'none'}), got {which!r}")
+    if case.structure.get("kind") != "modal" or len(hz) != n:
+        raise SettingsError(f"option 'frequencies': set {which!r} has {len(hz)} frequencies for {n} modes")
+    structure = {k: v for k, v in case.structure.items() if k != "generalized_stiffnesses"}
+    structure["frequencies"] = [2.0 * math.pi * float(f) for f in hz]
+    return dataclasses.replace(case, structure=structure), f"{which}-frequencies/"
 
 
 def _rows(case, recs: list[dict]) -> list[dict]:
@@ -165,6 +199,8 @@ def _num(x, spec: str) -> str:
 
 def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, periods, xtol, mass_ratio,
            prefix: str = "") -> None:
+    from benchsuite.structure import structure_from_case
+
     for r in rows:
         r["n_per_period"] = int(r.get("n_per_period") or n_per_period)
     csv = ["mach,mu,n_per_period,flutter_speed_index,frequency_ratio,speed_m_s,frequency_hz,status,runs,wall_time_s,"
@@ -183,6 +219,10 @@ def _write(ctx: StudyContext, case, rows: list[dict], scheme, n_per_period, peri
           f"in the N column where it differs), {periods:g} "
           f"periods a run, the root to a relative {xtol:g}; mesh {mesh}; mass ratio "
           + ("each point's published one" if mass_ratio == "published" else f"the case's, {case.structure['mu']:g}"),
+          "- The modes' natural frequencies: " + ", ".join(
+              f"{w * case.structure['omega_ref'] / (2 * math.pi):.2f}" for w in
+              structure_from_case(case).natural_frequencies()) + " Hz (option `frequencies`: "
+          + ("the data's own stiffnesses" if "generalized_stiffnesses" in case.structure else "a published set") + ")",
           f"- The experiment: {case.published.get('source', '—')}",
           "- Each point is a unit under `units/flutter/` (reused when its configuration is unchanged), each of its "
           "runs one under `units/flutter-run/`; `s`: the wall time of its runs (one or two processes at a time on "
@@ -244,6 +284,8 @@ STUDY = Study(
              "machs": Setting("0.901,0.954,0.960,0.678,0.499", "comma-separated Mach numbers, in search order"),
              "mesh": Setting("", "euler3d's mesh level ('': the case's); another level's report goes to "
                                  "<level>/boundary.*"),
+             "frequencies": Setting("data", "the modes' natural frequencies: the data's own stiffnesses, or a "
+                                            "set the case publishes (module notes)"),
              "mass_ratio": Setting("published", "each point's published mass ratio, or the case's", ("published", "case")),
              "scheme": Setting("hlm4", "coupling scheme"),
              "n_per_period": Setting(50, "steps per reference flutter period"),
