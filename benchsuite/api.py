@@ -33,6 +33,7 @@ __all__ = [
     "RunSetup",
     "Setting",
     "SettingsError",
+    "keyed_settings",
     "resolve_settings",
     "stored_settings",
 ]
@@ -91,6 +92,12 @@ def stored_settings(declared: dict[str, Setting], settings: dict[str, Any]) -> d
     ``keyed_at_default=False`` that are at their default."""
     return {k: v for k, v in settings.items()
             if k not in declared or declared[k].keyed_at_default or v != declared[k].default}
+
+
+def keyed_settings(owner: str, declared: dict[str, Setting], given: dict[str, Any]) -> dict[str, Any]:
+    """The settings a stored unit's configuration holds for ``given``: :func:`resolve_settings`, then
+    :func:`stored_settings`."""
+    return stored_settings(declared, resolve_settings(owner, declared, given))
 
 
 @dataclass

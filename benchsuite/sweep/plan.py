@@ -105,15 +105,14 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
     Bad input (unknown scheme or table, empty N list, N below a scheme's minimum, unknown solver
     setting) is a :class:`BenchsuiteError` raised before anything runs or is stored.
     """
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite.plugins import default_registry
 
     registry = registry or default_registry()
     solver_name = solver or case.default_solver
     solver_cls = registry.solver(solver_name)
-    settings = stored_settings(solver_cls.settings_spec, resolve_settings(
-        f"flow solver {solver_name!r}", solver_cls.settings_spec,
-        {**case.solver_settings.get(solver_name, {}), **(solver_settings or {})}))
+    settings = keyed_settings(f"flow solver {solver_name!r}", solver_cls.settings_spec,
+                              {**case.solver_settings.get(solver_name, {}), **(solver_settings or {})})
     names = parse_schemes(schemes, registry)
     ns = parse_n_list(n_per_period)
     for name in names:

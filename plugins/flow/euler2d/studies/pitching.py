@@ -95,11 +95,10 @@ def pitching_settings(motion: ForcedPitching, settings: dict | None = None) -> d
     """Every ``euler2d`` setting of a run of ``motion`` (its defaults, then ``settings``; the motion's
     mean angle wins) as a unit's configuration keeps them (:func:`benchsuite.api.stored_settings`:
     those added after stored results leave it at their defaults)."""
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite_plugins.flow.euler2d.solver import Euler2D
 
-    return stored_settings(Euler2D.settings_spec, resolve_settings(
-        "euler2d", Euler2D.settings_spec, {**(settings or {}), "alpha0": motion.alpha0_deg}))
+    return keyed_settings("euler2d", Euler2D.settings_spec, {**(settings or {}), "alpha0": motion.alpha0_deg})
 
 
 def first_harmonic(t, y, omega: float) -> complex:

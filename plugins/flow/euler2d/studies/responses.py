@@ -25,11 +25,10 @@ FIGURE = "responses_vs_vstar.png"
 def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, periods: float) -> dict:
     """What one run of ``case`` on ``euler2d`` depends on: the case's structure and flow, the scheme,
     V*, N, the length and every solver setting."""
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite_plugins.flow.euler2d.solver import SCHEME_VERSION, Euler2D
 
-    settings = stored_settings(Euler2D.settings_spec, resolve_settings(
-        "euler2d", Euler2D.settings_spec, case.solver_settings.get("euler2d", {})))
+    settings = keyed_settings("euler2d", Euler2D.settings_spec, case.solver_settings.get("euler2d", {}))
     return dict(case=case.name, structure=dict(case.structure), mach=float(case.mach), airfoil=case.airfoil,
                 flutter_frequency=case.reference("euler2d").get("flutter_frequency", case.flutter_frequency),
                 scheme=scheme, vstar=float(vstar), n_per_period=int(n_per_period), periods=float(periods),

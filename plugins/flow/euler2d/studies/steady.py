@@ -58,12 +58,11 @@ def steady_solution(level: str, far_field: float | None = None, case: dict | Non
 
 def steady_unit_config(level: str, far_field: float) -> dict:
     """What a steady state of :data:`NACA0012_TRANSONIC` depends on: the flow, the mesh, every solver setting."""
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite_plugins.flow.euler2d.solver import SCHEME_VERSION, Euler2D
 
     flow = {k: NACA0012_TRANSONIC[k] for k in ("airfoil", "mach", "alpha_deg")}
-    settings = stored_settings(Euler2D.settings_spec, resolve_settings(
-        "euler2d", Euler2D.settings_spec, dict(mesh=level, alpha0=flow["alpha_deg"])))
+    settings = keyed_settings("euler2d", Euler2D.settings_spec, dict(mesh=level, alpha0=flow["alpha_deg"]))
     return dict(flow=flow, level=level, far_field=float(far_field), settings=settings, version=SCHEME_VERSION)
 
 

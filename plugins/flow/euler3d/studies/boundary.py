@@ -90,13 +90,12 @@ def boundary_config(case, point, scheme: str, n_per_period: int, periods: float,
     """What one flutter point depends on: the case at the point (its structure with the point's mass
     ratio), the scheme, N (the point's own, else ``n_per_period``), the run length, the root's
     tolerance and every solver setting."""
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite.boundary import point_case
     from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
 
     c = point_case(case, point)
-    settings = stored_settings(Euler3D.settings_spec, resolve_settings(
-        "euler3d", Euler3D.settings_spec, c.solver_settings.get("euler3d", {})))
+    settings = keyed_settings("euler3d", Euler3D.settings_spec, c.solver_settings.get("euler3d", {}))
     return dict(case=c.name, structure=dict(c.structure), mach=float(c.mach), perturbation=dict(c.perturbation),
                 flutter_frequency=float(c.flutter_frequency), scheme=scheme,
                 n_per_period=int(point.n_per_period or n_per_period),

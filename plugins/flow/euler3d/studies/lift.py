@@ -41,11 +41,10 @@ def lifting_surface_slope(planform, mach: float) -> float:
 
 
 def _unit_config(case, level: str, mach: float, alpha: float) -> dict:
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
 
-    settings = stored_settings(Euler3D.settings_spec, resolve_settings(
-        "euler3d", Euler3D.settings_spec, {**case.solver_settings.get("euler3d", {}), "mesh": level, "alpha0": alpha}))
+    settings = keyed_settings("euler3d", Euler3D.settings_spec, {**case.solver_settings.get("euler3d", {}), "mesh": level, "alpha0": alpha})
     settings.pop("steady_cache", None)
     return dict(case=case.name, mach=float(mach), alpha=float(alpha), level=level, settings=settings,
                 version=f"{SCHEME_VERSION}/{VERSION}")

@@ -50,11 +50,10 @@ SIGNIFICANT = 0.01  # a mode is drawn when its amplitude is this share of its ru
 def response_unit_config(case, scheme: str, vstar: float, n_per_period: int, periods: float) -> dict:
     """What one run depends on: the case's structure and flow, the scheme, V*, N, its length and
     every solver setting."""
-    from benchsuite.api import resolve_settings, stored_settings
+    from benchsuite.api import keyed_settings
     from benchsuite_plugins.flow.euler3d.solver import SCHEME_VERSION, Euler3D
 
-    settings = stored_settings(Euler3D.settings_spec, resolve_settings(
-        "euler3d", Euler3D.settings_spec, case.solver_settings.get("euler3d", {})))
+    settings = keyed_settings("euler3d", Euler3D.settings_spec, case.solver_settings.get("euler3d", {}))
     return dict(case=case.name, structure=dict(case.structure), mach=float(case.mach),
                 flutter_frequency=float(case.flutter_frequency), perturbation=dict(case.perturbation),
                 scheme=scheme, vstar=float(vstar), n_per_period=int(n_per_period), periods=float(periods),
