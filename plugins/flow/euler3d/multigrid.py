@@ -38,6 +38,18 @@ the far field and the symmetry plane the missing neighbour is the cell's own).
 The coarse levels solve a more dissipative problem (euler2d's practice): :math:`\\varepsilon^{(2)}
 \\geq` ``coarse_e2`` and no fourth difference, the five-stage scheme at ``coarse_cfl``, no residual
 smoothing.
+Where the cycle fails (the solver's module notes give its cost): on the coarse wing mesh at M 0.901,
+two levels, a bending-torsion step from rest (``q = (0.05, 0.03, 0, 0) sin(omega_f t)``, N = 50),
+``coarse_cfl`` 3 diverges in the first step at cycle 28.  The coarse correction grows about 1.2 times
+a cycle from 1.7e-3 to 0.27 (relative density) at one place, the coarse wall cells at the trailing
+edge of the root section (``I = 47, J = 0-2, K = 0``), while the largest forcing sits at the leading
+edge's (``I = 24``, ``|P_rho| / V`` 81).  Not the coarse cells' pseudo-time step: spectral radii
+summed face by face rather than from the mean of opposite faces (larger on a distorted cell) diverged
+at the same cycle, residual 1.34e1 against 1.32e1.  More first-order dissipation on the coarse level
+is: ``coarse_e2`` 0.4 converges at ``coarse_cfl`` 3, but in 46, 45 and 48 cycles for the first three
+steps (15.1 s for steps 2-3), where ``coarse_cfl`` 1 (``coarse_e2`` 0.15) takes 21, 25 and 45 cycles
+(11.1 s) and the single grid 45, 53 and 116 iterations (11.1 s) (one thread, at 5eb71d9, beside two
+3D runs).
 """
 
 
