@@ -499,3 +499,34 @@ def test_the_scan_tests_every_n_up_to_its_confirmation_where_the_span_is_short()
     assert 5 in first.verdicts and first.claimed() == (4, None, [])
     hole = run(lambda n: n >= 7 and n != 12)           # passing is not monotone: the claim moves above 12
     assert hole.claimed() == (13, 12, [7, 8, 9, 10, 11])
+
+
+def test_a_unit_finds_the_files_its_case_names(tmp_path):
+    """A unit's configuration holds no path (its key is the same on every machine), so a worker
+    rebuilding the AGARD wing from it finds the mode-shape file the case names through the
+    registered case of that name; a case given as a TOML path travels with the plan's
+    ``case_source`` (both were lost: every AGARD sweep unit failed with "mode shapes ... no such file")."""
+    import dataclasses
+    import shutil
+
+    from benchsuite.sweep.plan import case_from_config, flutter_config
+    from benchsuite_plugins.cases.toml_cases import case_dir, load_case
+    from benchsuite_plugins.flow.euler3d.modes import mode_file, read_modes
+
+    wing = default_registry().case("agard445.6")
+    plan = make_plan(wing, "euler3d", "hlm4", "25")
+    cfg = flutter_config(plan, "hlm4", 25, 0.38)
+    assert "case_source" not in json.dumps(cfg) and str(case_dir()) not in json.dumps(cfg)
+    case = case_from_config(cfg["case"], "euler3d", 0.38)
+    assert read_modes(mode_file(case), 4).n_modes == 4
+    # a wing of another name, from its own folder: not registered, found through the plan
+    (tmp_path / "agard445.6").mkdir()
+    shutil.copy(case_dir() / "agard445.6" / "agard_modes.csv", tmp_path / "agard445.6")
+    toml = tmp_path / "my-wing.toml"
+    toml.write_text((case_dir() / "agard445.6.toml").read_text().replace('name = "agard445.6"', 'name = "my-wing"'))
+    mine = load_case(toml)
+    plan = make_plan(dataclasses.replace(mine, default_solver="euler3d"), "euler3d", "hlm4", "25")
+    cfg = flutter_config(plan, "hlm4", 25, 0.38)
+    assert case_from_config(cfg["case"], "euler3d").source is None
+    assert mode_file(case_from_config(cfg["case"], "euler3d", source=plan["case_source"])) == \
+        tmp_path / "agard445.6" / "agard_modes.csv"

@@ -206,9 +206,9 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     def submit(key: str) -> None:
         import functools
 
-        fn = functools.partial(execute_unit, runs=runs)
+        fn = functools.partial(execute_unit, runs=runs, case_source=plan.get("case_source"))
         if getattr(executor, "kind", "") == "serial" and registry is not default_registry():
-            fn = functools.partial(execute_unit, registry=registry, runs=runs)
+            fn = functools.partial(execute_unit, registry=registry, runs=runs, case_source=plan.get("case_source"))
         try:
             fut = executor.submit(fn, configs[key])
         except BrokenProcessPool:           # it broke between two submissions

@@ -37,11 +37,34 @@ def case_config(case: Case, solver: str) -> dict:
     return out
 
 
-def case_from_config(cfg: dict, solver: str, vstar: float = 1.0) -> Case:
+def case_from_config(cfg: dict, solver: str, vstar: float = 1.0, source: str | None = None,
+                     registry=None) -> Case:
+    """The case a unit's configuration describes.  ``source`` is the case file it came from, where the
+    files its structure names (a modal wing's ``mode_shapes``) are found; by default the registered case
+    of the same name that names the same files (:func:`case_source`)."""
     extra = {"references": dict(cfg["references"])} if cfg.get("references") else {}
+    source = source or case_source(cfg, registry)
     return Case(name=cfg["name"], structure=dict(cfg["structure"]), mach=cfg["mach"], default_solver=solver,
                 vstar=vstar, flutter_frequency=cfg.get("flutter_frequency"), perturbation=dict(cfg.get("perturbation") or {}),
-                airfoil=cfg.get("airfoil"), **extra)
+                airfoil=cfg.get("airfoil"), source=source, **extra)
+
+
+#: ``[structure]`` keys that name files beside the case file
+FILE_KEYS = ("mode_shapes",)
+
+
+def case_source(cfg: dict, registry=None) -> str | None:
+    """The file of the registered case named ``cfg["name"]`` where its structure names the same files
+    as ``cfg`` does (so a worker, on this machine or another with the package, finds them), else
+    ``None``.  A configuration holds no path: its key must be the same on every machine."""
+    from benchsuite.plugins import default_registry
+
+    try:
+        case = (registry or default_registry()).case(cfg["name"])
+    except Exception:           # not a registered case (a TOML given by its path): the plan's case_source
+        return None
+    same = all(case.structure.get(k) == cfg["structure"].get(k) for k in FILE_KEYS)
+    return case.source if same else None
 
 
 def parse_n_list(text: str | list | tuple | None) -> list[int]:
@@ -150,6 +173,7 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
         "divergence_factor": 1.0e4,
         "history_samples_per_period": HISTORY_SAMPLES_PER_PERIOD,
         "published": dict(case.published),  # printed beside the results, in no unit's configuration
+        "case_source": case.source,         # where the files the structure names are (in no unit's configuration)
     }
 
 

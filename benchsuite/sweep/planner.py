@@ -72,7 +72,8 @@ class Planner:
         self.plan = plan
         self.registry = registry or default_registry()
         solver_cls = self.registry.solver(plan["solver"]["name"])
-        case = case_from_config(plan["case"], plan["solver"]["name"], plan["case_vstar"])
+        case = case_from_config(plan["case"], plan["solver"]["name"], plan["case_vstar"], plan.get("case_source"),
+                                self.registry)
         flow = solver_cls(**plan["solver"]["settings"])            # queried, never prepared here
         self.case, self.flow = case, flow
         vref, _, source = reference_flutter(case, flow)       # the case file's for this solver, else exact

@@ -7,6 +7,8 @@ and :func:`outcome_text` name a unit and its result in a few words (progress lin
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import logging
 import math
@@ -54,17 +56,18 @@ def _scheme_info(cls) -> dict:
             "history": cls.history, "min_steps_per_period": cls.min_steps_per_period}
 
 
-def execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
+def execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None) -> dict:
     """Compute one unit; never raises for a failing run: returns ``{"failed": True, "error": ...}`` instead.
 
     Returns ``{"result": dict, "arrays": dict}`` for a unit that ran (a run that diverges is a result).
     With ``runs`` (a store's root on a disk this worker shares with the sweep), a flutter search keeps
     each run there as it finishes (kind ``flutter-run``: the unit's configuration and the run's ``vstar``,
-    its summary and its history), so a search stopped part way resumes from its runs.
+    its summary and its history), so a search stopped part way resumes from its runs.  ``case_source``:
+    the case file, where the registry has no case of that name (:func:`~benchsuite.sweep.plan.case_from_config`).
     """
     limit_blas_threads(1)
     with _captured_warnings() as warnings:
-        out = _execute_unit(config, registry, runs)
+        out = _execute_unit(config, registry, runs, case_source)
     if warnings:
         out["warnings"] = warnings
     return out
@@ -115,7 +118,7 @@ def _run_store(config: dict, runs: str):
     return stored_runs(store, config, lambda resp: _history(resp, samples)), first
 
 
-def _execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
+def _execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None) -> dict:
     from benchsuite.plugins import default_registry
     from benchsuite.simulate import flutter_frequency
 
@@ -124,7 +127,9 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None) -> dict:
         reg = registry or default_registry()
         scheme_cls = reg.scheme(config["scheme"])
         guess = config.get("vstar_guess", config.get("vstar", 1.0))
-        case = case_from_config(config["case"], config["solver"]["name"], guess)
+        case = case_from_config(config["case"], config["solver"]["name"], guess, registry=reg)
+        if case.source is None and case_source:
+            case = dataclasses.replace(case, source=case_source)
         flow = _flow_for(config, case, reg)
         q0, qd0 = np.asarray(config["q0"], float), np.asarray(config["qdot0"], float)
         arrays = None

@@ -183,7 +183,7 @@ def test_the_schemes_study_compares_each_run_with_the_reference(tmp_path, monkey
 
 def test_the_near_flutter_runs_are_fractions_of_the_root_drawn_as_fig9(tmp_path, monkeypatch):
     """The paper's Fig. 9 runs: 0.98, 1.00 and 1.02 of V*_f (four digits: 0.3769, 0.3846, 0.3923 of the
-    default 0.3846), computed beside ``vstars`` and drawn one column each in fig9.png; responses.png
+    default 0.3846), computed beside ``vstars`` and drawn one column each in fig9.png; responses_vs_vstar.png
     keeps ``vstars``'.  Synthetic runs (the real ones take 15 min each) grow at 0.2 (V* - 0.3846) at
     omega 0.42: the estimate between the bracketing runs is 0.3846, which only the near runs bracket."""
     import numpy as np
@@ -210,6 +210,8 @@ def test_the_near_flutter_runs_are_fractions_of_the_root_drawn_as_fig9(tmp_path,
     assert summary["estimate"]["vstar"] == pytest.approx(0.3846, abs=1e-4)
     md = (out / "responses.md").read_text()
     assert "0.98, 1, 1.02 of V*_f = 0.3846" in md and "(fig9.png)" in md and (out / "fig9.png").exists()
+    # not responses.png, which a sweep of the case on euler3d writes into the same folder
+    assert (out / "responses_vs_vstar.png").exists() and not (out / "responses.png").exists()
     (out / "fig9.png").unlink()
     _, again = run_study(study, tmp_path, {"vstars": "0.30,0.45", "near": ""}, quiet=True)
     assert again.computed == 0 and not (out / "fig9.png").exists()

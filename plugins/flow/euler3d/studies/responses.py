@@ -3,7 +3,7 @@
 One coupled simulation (:func:`benchsuite.simulate.simulate`) per flutter speed index, each a stored
 unit (kind ``response-3d``: the run's status, its cost and its four modal histories, a few hundred
 samples each), so that processes started with one ``vstars`` each fill the same store and a
-last call with all of them only draws.  Writes ``responses.png`` (q1-q4 against time of the runs
+last call with all of them only draws.  Writes ``responses_vs_vstar.png`` (q1-q4 against time of the runs
 of ``vstars``, the identified growth rate and frequency on each panel's legend), ``fig9.png`` (the
 paper's Fig. 9: one column per run ``near`` flutter, at the fractions ``near`` of ``vf``, by default
 0.98, 1.00 and 1.02 times the M 0.901 root the boundary study found, each column's q1-q4 with its
@@ -37,7 +37,7 @@ from benchsuite.study import Study, StudyContext, floats
 __all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "near_vstars", "response_run", "response_unit_config", "run",
            "significant_modes"]
 
-FIGURE = "responses.png"
+FIGURE = "responses_vs_vstar.png"  # not responses.png: a sweep of this case and solver writes its own there
 MODES_FIGURE = "modes.png"
 FIG9 = "fig9.png"
 #: V*_f of the near-flutter runs by default: the M 0.901 root on the coarse mesh, HLM4, N = 50, 8 periods
@@ -355,7 +355,7 @@ STUDY = Study(
     name="euler3d-responses", description="the wing's generalised coordinates on euler3d below, near and above flutter",
     run=run, out="agard445.6/euler3d", solver="euler3d", cost="about 20 min a V* on the coarse mesh",
     options={"case": Setting("agard445.6", "case name or TOML path (the report folder stays the study's)"),
-             "vstars": Setting("0.30,0.37,0.40,0.45", "comma-separated flutter speed indices (responses.png)"),
+             "vstars": Setting("0.30,0.37,0.40,0.45", "comma-separated flutter speed indices (responses_vs_vstar.png)"),
              "vf": Setting(VF_COARSE, "the flutter speed index the near-flutter runs are fractions of (default: "
                                       "the M 0.901 root on the coarse mesh, HLM4, N = 50)"),
              "near": Setting("0.98,1.0,1.02", "fractions of vf for the near-flutter runs of fig9.png ('': none)"),
