@@ -5,7 +5,8 @@
   (``extra_info['speedup']``);
 * thread scaling of the Taichi residual on the coarse, medium and fine meshes: one vs all threads,
   each measured in a fresh process because Taichi's thread count is fixed at ``ti.init``
-  (``extra_info['speedup']``);
+  (``extra_info['speedup']``), beside the machine's ceiling (``ceiling.py``) and what one parallel
+  loop of next to no work costs a call (``wake.py``: ``extra_info['loop_call_us_*']``);
 * one physical (BDF2 dual-time, multigrid) step of the Isogai section at Mach 0.8 on the coarse and
   medium meshes, with the multigrid cycles it took (``extra_info['pseudo_iterations_per_step']``).
 
@@ -138,14 +139,16 @@ print(json.dumps(dict(rate=m.n_cells / best)))
 def residual_rate(level: str, threads: int) -> float:
     """Cell residuals per second of the Taichi residual in a fresh process with ``threads`` threads
     (``level = "ceiling"``: the iterations per second of a plain compute-bound Taichi loop, the
-    machine's own thread-scaling ceiling)."""
+    machine's own thread-scaling ceiling; ``"wake"``: the microseconds of a call of a kernel whose one
+    parallel loop has next to no work, what each parallel loop costs beyond its work)."""
     env = dict(os.environ, BENCHSUITE_TAICHI_THREADS=str(threads))
     here = os.path.dirname(os.path.abspath(__file__))
-    args = [os.path.join(here, "ceiling.py")] if level == "ceiling" else \
+    args = [os.path.join(here, f"{level}.py")] if level in ("ceiling", "wake") else \
         ["-c", _RATE_SCRIPT.format(path=os.path.abspath(__file__), level=level)]
     out = subprocess.run([sys.executable, *args], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
-    return json.loads(out.stdout.strip().splitlines()[-1])["rate"]
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    return got["us"] if level == "wake" else got["rate"]
 
 
 @pytest.mark.parametrize("level", RESIDUAL_LEVELS)
@@ -157,19 +160,23 @@ def test_residual_thread_scaling(benchmark, level):
     threads = os.cpu_count() or 1
     rates = {1: [], threads: []}
     ceiling = {1: [], threads: []}
+    wake = {1: [], threads: []}
 
     def measure():
         for _ in range(3):
             for n in rates:
                 rates[n].append(residual_rate(level, n))
                 ceiling[n].append(residual_rate("ceiling", n))
+                wake[n].append(residual_rate("wake", n))
 
     benchmark.pedantic(measure, rounds=1, iterations=1)
     r1, rn = float(np.median(rates[1])), float(np.median(rates[threads]))
     c = float(np.median(ceiling[threads])) / float(np.median(ceiling[1]))
     benchmark.extra_info.update(level=level, rate_1_thread=r1, threads=threads, rate_all_threads=rn,
                                 speedup=rn / r1, rate_per_core=rn / threads, ceiling_speedup=c,
-                                rates_1_thread=rates[1], rates_all_threads=rates[threads])
+                                rates_1_thread=rates[1], rates_all_threads=rates[threads],
+                                loop_call_us_1_thread=float(np.median(wake[1])),
+                                loop_call_us_all_threads=float(np.median(wake[threads])))
     if level != "coarse":  # the coarse mesh runs on the calling thread by design (SERIAL_CELLS)
         hold(benchmark, "euler2d.two_threads_of_ceiling", max(rn / r1 / c, (rn / r1) / 1.8))
 
