@@ -145,6 +145,34 @@ def test_another_mesh_level_searches_there_and_reports_beside_the_coarse_one(cas
         run_study(study, tmp_path, {"machs": "0.901", "mesh": "finest"}, quiet=True)
 
 
+def test_a_frequency_set_searches_its_own_wing_and_reports_beside_the_data_s(case, monkeypatch, tmp_path):
+    """``--set frequencies=measured``: the search is given the structure with the measured frequencies
+    (Yates 1987: 38.10 Hz first torsion, against the data's 40.35), its point is a unit of its own, and
+    the report goes to ``measured-frequencies/boundary.*``, naming the frequencies it used."""
+    import benchsuite.flutter as flutter
+    import benchsuite.simulate as simulate
+    from benchsuite.structure import structure_from_case
+    from benchsuite.validate import run_study
+
+    torsion = []
+
+    def fake_search(c, flow, scheme, n, *, periods, vstar_guess, step, xtol, on_run, run_cache):
+        torsion.append(structure_from_case(c).natural_frequencies()[1] * 239.3 / (2 * math.pi))
+        return types.SimpleNamespace(flutter_speed_index=0.39, flutter_frequency=0.42, status="ok", runs=[])
+
+    monkeypatch.setattr(flutter, "find_flutter", fake_search)
+    monkeypatch.setattr(simulate, "make_solver", lambda c, name: types.SimpleNamespace(steady_info={}))
+    study = default_registry().study("euler3d-boundary")
+    run_study(study, tmp_path, {"machs": "0.901", "start": 0.38}, quiet=True)
+    _, ctx = run_study(study, tmp_path, {"machs": "0.901", "start": 0.38, "frequencies": "measured"}, quiet=True)
+    assert torsion == pytest.approx([40.35, 38.10], abs=0.005) and ctx.computed == 1
+    out = tmp_path / study.out
+    assert "9.60, 38.10, 50.70, 98.50 Hz" in (out / "measured-frequencies" / "boundary.md").read_text()
+    assert "9.54, 40.35, 50.22, 97.67 Hz" in (out / "boundary.md").read_text()
+    with pytest.raises(SettingsError, match="option 'frequencies'"):
+        run_study(study, tmp_path, {"machs": "0.901", "frequencies": "nominal"}, quiet=True)
+
+
 def test_the_committed_boundary_report_is_rebuilt_from_its_committed_units(case, tmp_path):
     """The committed ``reports/agard445.6/euler3d/boundary/`` rebuilds from its committed units with
     nothing computed, at the Mach numbers those units hold, and its table's rows are the committed
