@@ -186,7 +186,11 @@ def test_the_committed_boundary_report_is_rebuilt_from_its_committed_units(case,
     study = default_registry().study("euler3d-boundary")
     committed = Path(__file__).resolve().parents[2] / "reports" / study.out
     recs = [json.loads(p.read_text()) for p in (committed / "units" / "flutter").glob("*.json")]
-    coarse = sorted(r["result"]["mach"] for r in recs if r["config"]["settings"]["mesh"] == "coarse")
+    def points(frequencies):        # the data's stiffnesses, or a published set of frequencies
+        return sorted(r["result"]["mach"] for r in recs if r["config"]["settings"]["mesh"] == "coarse" and
+                      ("generalized_stiffnesses" in r["config"]["structure"]) == (frequencies == "data"))
+
+    coarse = points("data")
     assert 0.901 in coarse, "the M 0.901 point's unit is missing"
     assert max(p.stat().st_size for p in (committed / "units").rglob("*.json")) < 1_000_000
     shutil.copytree(committed / "units", tmp_path / study.out / "units")
@@ -198,3 +202,11 @@ def test_the_committed_boundary_report_is_rebuilt_from_its_committed_units(case,
 
     assert rows(tmp_path / study.out / "boundary.md") == rows(committed / "boundary.md")
     assert len(rows(committed / "boundary.md")) == len(coarse)
+    # and the points with the tested wing's measured frequencies, beside them
+    measured = points("measured")
+    assert measured, "the measured-frequency points' units are missing"
+    _, ctx = run_study(study, tmp_path, {"machs": ",".join(f"{m:g}" for m in measured), "frequencies": "measured"},
+                       quiet=True)
+    assert ctx.computed == 0 and ctx.reused == len(measured)
+    mine = rows(tmp_path / study.out / "measured-frequencies" / "boundary.md")
+    assert mine == rows(committed / "measured-frequencies" / "boundary.md") and len(mine) == len(measured)
