@@ -95,8 +95,7 @@ def stored_settings(declared: dict[str, Setting], settings: dict[str, Any]) -> d
 
 
 def keyed_settings(owner: str, declared: dict[str, Setting], given: dict[str, Any]) -> dict[str, Any]:
-    """The settings a stored unit's configuration holds for ``given``: :func:`resolve_settings`, then
-    :func:`stored_settings`."""
+    """A stored unit's settings for ``given``: :func:`resolve_settings`, then :func:`stored_settings`."""
     return stored_settings(declared, resolve_settings(owner, declared, given))
 
 
