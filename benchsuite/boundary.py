@@ -19,6 +19,7 @@ import time
 from typing import Callable
 
 from benchsuite.api import Case
+from benchsuite.errors import SettingsError
 from benchsuite.study import StudyContext
 
 __all__ = ["SEARCH", "BoundaryPoint", "point_case", "runs_wall_time", "search_boundary", "search_name"]
@@ -77,6 +78,10 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
     from benchsuite.flutter import find_flutter
     from benchsuite.simulate import make_solver, reference_flutter
 
+    keys = [(round(p.mach, 3), p.mu) for p in points]
+    twice = sorted({k[0] for k in keys if keys.count(k) > 1})
+    if twice:
+        raise SettingsError(f"option 'machs': each Mach number once, got {', '.join(f'{m:g}' for m in twice)} twice")
     found: list[tuple[float, float]] = []  # (Mach, root) of the points found so far
     out = []
     for p in points:

@@ -112,6 +112,10 @@ def test_the_study_continues_from_the_nearest_root_and_reports_against_the_exper
     searches = sorted(json.loads(p.read_text())["result"]["search"].rpartition(", ")[2]
                       for p in (tmp_path / study.out / "units" / "flutter").glob("*.json"))
     assert searches == ["step 0.02"] + ["step 0.1"] * 4
+    # one Mach number twice would search it twice (and print its row twice): refused before any run
+    with pytest.raises(SettingsError, match="each Mach number once, got 0.954 twice"):
+        run_study(study, tmp_path / "twice", {"machs": "0.954,0.901,0.9540"}, quiet=True)
+    assert len(calls) == 5
 
 
 def test_another_mesh_level_searches_there_and_reports_beside_the_coarse_one(case, monkeypatch, tmp_path):
