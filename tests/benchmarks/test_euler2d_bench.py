@@ -6,7 +6,8 @@
 * thread scaling of the Taichi residual on the coarse, medium and fine meshes: one vs all threads,
   each measured in a fresh process because Taichi's thread count is fixed at ``ti.init``
   (``extra_info['speedup']``), beside the machine's ceiling (``ceiling.py``) and what one parallel
-  loop of next to no work costs a call (``wake.py``: ``extra_info['loop_call_us_*']``);
+  loop of next to no work costs a call, against the same loop serialised (``wake.py``:
+  ``extra_info['loop_call_us_*']``, ``extra_info['serial_call_us']``);
 * one physical (BDF2 dual-time, multigrid) step of the Isogai section at Mach 0.8 on the coarse and
   medium meshes, with the multigrid cycles it took (``extra_info['pseudo_iterations_per_step']``).
 
@@ -136,11 +137,12 @@ print(json.dumps(dict(rate=m.n_cells / best)))
 """
 
 
-def residual_rate(level: str, threads: int) -> float:
+def residual_rate(level: str, threads: int) -> float | tuple[float, float]:
     """Cell residuals per second of the Taichi residual in a fresh process with ``threads`` threads
     (``level = "ceiling"``: the iterations per second of a plain compute-bound Taichi loop, the
     machine's own thread-scaling ceiling; ``"wake"``: the microseconds of a call of a kernel whose one
-    parallel loop has next to no work, what each parallel loop costs beyond its work)."""
+    parallel loop has next to no work and of the same loop serialised: their difference is what each
+    parallel loop costs beyond its work and the launch)."""
     env = dict(os.environ, BENCHSUITE_TAICHI_THREADS=str(threads))
     here = os.path.dirname(os.path.abspath(__file__))
     args = [os.path.join(here, f"{level}.py")] if level in ("ceiling", "wake") else \
@@ -148,7 +150,7 @@ def residual_rate(level: str, threads: int) -> float:
     out = subprocess.run([sys.executable, *args], env=env,
                          capture_output=True, text=True, check=True, timeout=600)
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    return got["us"] if level == "wake" else got["rate"]
+    return (got["us"], got["serial_us"]) if level == "wake" else got["rate"]
 
 
 @pytest.mark.parametrize("level", RESIDUAL_LEVELS)
@@ -175,8 +177,9 @@ def test_residual_thread_scaling(benchmark, level):
     benchmark.extra_info.update(level=level, rate_1_thread=r1, threads=threads, rate_all_threads=rn,
                                 speedup=rn / r1, rate_per_core=rn / threads, ceiling_speedup=c,
                                 rates_1_thread=rates[1], rates_all_threads=rates[threads],
-                                loop_call_us_1_thread=float(np.median(wake[1])),
-                                loop_call_us_all_threads=float(np.median(wake[threads])))
+                                loop_call_us_1_thread=float(np.median([w[0] for w in wake[1]])),
+                                loop_call_us_all_threads=float(np.median([w[0] for w in wake[threads]])),
+                                serial_call_us=float(np.median([w[1] for w in wake[1] + wake[threads]])))
     if level != "coarse":  # the coarse mesh runs on the calling thread by design (SERIAL_CELLS)
         hold(benchmark, "euler2d.two_threads_of_ceiling", max(rn / r1 / c, (rn / r1) / 1.8))
 

@@ -94,9 +94,9 @@ first three on a KVM guest, the last on an AMD EPYC one):
   loop (a loop over 1000 cells: 95 us against 15 us for a serial kernel): a thread woken on the
   other vCPU waited for an inter-processor interrupt to a halted virtual CPU (a pthread
   condition-variable ping-pong between the two vCPUs: 60 us a round trip, 6 us on one vCPU).  On
-  a later guest the same kind of machine measured no such cost (``tests/benchmarks/wake.py``, a
-  two-task loop of next to no work: 45-64 us a call on two threads, 41-67 us on one, back to
-  back), so the cost depends on the host and is measured, not assumed.  Grids under ``SERIAL_CELLS`` cells (the coarse
+  a later guest it is 40-80 us (``tests/benchmarks/wake.py``: a loop of next to no work, 83-123 us
+  a call through the pool of one thread or two, 40-70 us serialised), so the cost depends on the
+  host and is measured, not assumed.  Grids under ``SERIAL_CELLS`` cells (the coarse
   mesh, 12 800 cells, and every multigrid coarse level) therefore run all loops on the calling
   thread (``serialize``), as does every grid when Taichi has one thread; on the coarse mesh a stage
   takes 0.6-1.0 ms serial against 1.0-1.1 ms on two threads.
