@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -201,10 +202,58 @@ def test_the_plan_counts_fluid_solves_so_an_implicit_adams_step_costs_two(tmp_pa
     assert est["ialm2"].seconds == pytest.approx(2 * est["hlm2"].seconds)
     sweep.run_sweep(plans["hlm2"], store, SerialExecutor())
     doc = json.loads(next((tmp_path / "r").rglob("*/flutter/*.json")).read_text())
-    per_solve = doc["result"]["unit_wall_time_s"] / sum(r["fluid_solves"] for r in doc["result"]["runs"])
+    runs = [json.loads(p.read_text())["result"] for p in (tmp_path / "r").rglob("*/flutter-run/*.json")]
+    if runs:    # the search's runs, each its wall time over its solves
+        per_solve = statistics.median(r["wall_time_s"] / r["fluid_solves"] for r in runs)
+    else:
+        per_solve = doc["result"]["unit_wall_time_s"] / sum(r["fluid_solves"] for r in doc["result"]["runs"])
     again = plan_sweep(plans["ialm2"], store)
     assert "from this store's units" in again.basis
     assert again.seconds == pytest.approx(40 * 4.0 * 2 * len(doc["result"]["runs"]) * per_solve)
+
+
+def _record(store, n, scheme="hlm2", kind="flutter-run", vstar=None, **result):
+    """A stored record of a fake solver's unit: only what the estimate reads."""
+    cfg = dict(kind=kind, case={"name": "c"}, solver={"name": "s", "settings": {}}, scheme=scheme,
+               n_per_period=n, periods=10.0)
+    if vstar is not None:
+        cfg["vstar"] = vstar
+    store.save(cfg, dict(status="ok", **result))
+    return {k: v for k, v in cfg.items() if k != "vstar"} | {"kind": "flutter"}
+
+
+def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(tmp_path):
+    """Seconds a solve at the stored N, interpolated in log N between stored N (a finer step takes
+    fewer pseudo-iterations a solve); runs a search from the searches that found a root only (one
+    where every run diverged costs a fraction of whole runs); a search with runs stored plans only
+    the whole runs it lacks, at least one.  The figures here by hand."""
+    from benchsuite.plugins import default_registry
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep.estimate import StoredCosts, _unit_seconds, stored_costs
+
+    store = ResultsStore(tmp_path)
+    _record(store, 25, vstar=0.30, wall_time_s=750.0, fluid_solves=250)       # 3.0 s a solve
+    _record(store, 25, vstar=0.31, wall_time_s=250.0, fluid_solves=125)       # half a run, 2.0 s a solve
+    _record(store, 100, scheme="hlm4", vstar=0.30, wall_time_s=1000.0, fluid_solves=1000)   # 1.0 s a solve
+    fast = {"flutter_speed_index": 0.3, "runs": [{}] * 5, "unit_wall_time_s": 1.0}
+    _record(store, 100, scheme="hlm4", kind="flutter", **fast)                # a root in 5 runs
+    _record(store, 25, scheme="ealm2", kind="flutter", flutter_speed_index=None, runs=[{}] * 10)  # unstable
+    c = stored_costs(store, "c", "s", {})
+    assert c.per_solve == {25: 2.5, 100: 1.0} and c.runs_per_search == 5.0
+    assert c.seconds_a_solve(50) == pytest.approx(2.5 + 0.5 * (1.0 - 2.5))   # halfway in log N
+    assert (c.seconds_a_solve(10), c.seconds_a_solve(400)) == (2.5, 1.0)
+    reg = default_registry()
+    hlm2_25 = _record(store, 25, vstar=0.32, wall_time_s=3.0, fluid_solves=1)   # a third run's solve
+    c = stored_costs(store, "c", "s", {})
+    # its search holds 250 + 125 + 1 solves of a whole run's 250: 5 - 1.504 runs left, at the
+    # median of 3.0, 2.0 and 3.0 s a solve
+    assert _unit_seconds(hlm2_25, c, None, reg) == pytest.approx((5 - 376 / 250) * 250 * 3.0)
+    other = dict(hlm2_25, scheme="hlm4")                                        # nothing stored: 5 runs
+    assert _unit_seconds(other, c, None, reg) == pytest.approx(5 * 250 * 3.0)
+    done = StoredCosts(per_solve={25: 2.0}, runs_per_search=2.0, done={})
+    from benchsuite.sweep.estimate import _search_key
+    done.done[_search_key(other)] = 2000.0                                      # 8 runs' worth already
+    assert _unit_seconds(other, done, None, reg) == pytest.approx(1 * 250 * 2.0)
 
 
 def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():

@@ -2,13 +2,22 @@
 time estimate from the expected cost of each unit.
 
 A unit's expected cost is its fluid solves (``N x periods`` physical steps, times the scheme's fluid
-solves a step, times the runs a flutter search takes) times the seconds a fluid solve takes: an
-implicit Adams scheme's step (two solves) costs twice an explicit one's.  The seconds a solve come,
-in this order, from the stored units of the same case, flow solver and settings (their wall time over
-their fluid solves: measured on this store's machine), else from the flow solver's own
-``step_seconds()`` (a figure measured on the solver's development machine, said so), else are
-unknown.  The stability scans plan their N as verdicts come in, so the plan counts the units needed
-now and says that more follow.
+solves a step, times the whole runs a flutter search still takes) times the seconds a fluid solve
+takes at that N: an implicit Adams scheme's step (two solves) costs twice an explicit one's.
+
+* Seconds a solve come, in this order, from the stored records of the same case, flow solver and
+  settings (each search's runs and each non-search unit: wall time over fluid solves, measured on
+  this store's machine), at the stored N nearest the unit's (interpolated in log N between the
+  nearest below and above: a finer step needs fewer pseudo-iterations a solve, 48 at N = 100
+  against 63 at 25 on the AGARD wing), else from the flow solver's own ``step_seconds()`` (a
+  figure measured on the solver's development machine, said so), else are unknown.
+* Runs a search takes: the median of the stored searches that found a root (a search where every
+  run diverged costs a fraction of whole runs and says nothing of the rest), else
+  ``RUNS_PER_SEARCH``; less the whole-run equivalents (fluid solves over a whole run's) of the
+  runs the unit's own search has stored already (it resumes from them), at least one.
+
+The stability scans plan their N as verdicts come in, so the plan counts the units needed now and
+says that more follow.
 """
 
 from __future__ import annotations
@@ -67,16 +76,46 @@ def _solves_per_step(scheme: str, registry) -> float:
         return 1.0
 
 
-def _unit_solves(cfg: dict, runs_per_search: float, registry) -> float:
-    """The fluid solves a unit is expected to take."""
-    steps = cfg["n_per_period"] * cfg["periods"] * _solves_per_step(cfg["scheme"], registry)
-    return steps * (runs_per_search if cfg["kind"] == "flutter" else 1.0)
+def _whole_run_solves(cfg: dict, registry) -> float:
+    """The fluid solves of one whole run of a unit (``N x periods`` steps)."""
+    return cfg["n_per_period"] * cfg["periods"] * _solves_per_step(cfg["scheme"], registry)
 
 
-def stored_step_seconds(store: ResultsStore, case: str, solver: str, settings: dict) -> tuple[float | None, float]:
-    """``(seconds a fluid solve, runs a search)`` from the stored units of one case and solver with the
-    same settings (medians over units of wall time over fluid solves; ``None`` where none is stored)."""
-    per_solve, runs = [], []
+def _search_key(cfg: dict) -> str:
+    """A flutter unit's configuration as its search's stored runs carry it (less ``kind`` and ``vstar``)."""
+    return json.dumps({k: v for k, v in cfg.items() if k not in ("kind", "vstar")}, sort_keys=True)
+
+
+@dataclass
+class StoredCosts:
+    """What a store's records of one case, solver and settings say a sweep's units cost."""
+
+    per_solve: dict = field(default_factory=dict)    # N -> seconds a fluid solve (medians)
+    runs_per_search: float = RUNS_PER_SEARCH         # whole runs a search that finds a root takes
+    done: dict = field(default_factory=dict)         # a search's key -> fluid solves of its stored runs
+
+    def seconds_a_solve(self, n: float) -> float | None:
+        """At ``n`` steps a period: the stored N's figure, or interpolated in log N between the nearest
+        stored below and above (the nearest one outside their range)."""
+        if not self.per_solve:
+            return None
+        ns = sorted(self.per_solve)
+        below, above = [m for m in ns if m <= n], [m for m in ns if m >= n]
+        if not below or not above:
+            return self.per_solve[ns[0] if not below else ns[-1]]
+        a, b = below[-1], above[0]
+        if a == b:
+            return self.per_solve[a]
+        w = math.log(n / a) / math.log(b / a)
+        return (1.0 - w) * self.per_solve[a] + w * self.per_solve[b]
+
+
+def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) -> StoredCosts:
+    """:class:`StoredCosts` from the stored records of one case and solver with the same settings."""
+    by_n: dict[int, list[float]] = {}
+    by_unit: dict[int, list[float]] = {}
+    runs: list[int] = []
+    out = StoredCosts()
     folder = store.directory(case, solver)
     for path in sorted(folder.glob("*/*.json")) if folder.is_dir() else []:
         try:
@@ -86,16 +125,37 @@ def stored_step_seconds(store: ResultsStore, case: str, solver: str, settings: d
         cfg, res = doc.get("config", {}), doc.get("result", {})
         if cfg.get("solver", {}).get("settings") != settings or res.get("status") == "failed":
             continue
-        t = res.get("unit_wall_time_s")
-        if cfg.get("kind") == "flutter":
+        kind = cfg.get("kind")
+        t = res.get("wall_time_s" if kind == "flutter-run" else "unit_wall_time_s")
+        if kind == "flutter":
+            if res.get("flutter_speed_index") is not None:
+                runs.append(len(res.get("runs", [])))
             solves = sum(r.get("fluid_solves", 0) for r in res.get("runs", []))
-            runs.append(len(res.get("runs", [])))
         else:
             solves = res.get("fluid_solves", 0)
-        if t and solves:
-            per_solve.append(float(t) / float(solves))
-    return (statistics.median(per_solve) if per_solve else None,
-            statistics.median(runs) if runs else RUNS_PER_SEARCH)
+        if kind == "flutter-run" and solves:
+            key = _search_key(cfg)
+            out.done[key] = out.done.get(key, 0.0) + float(solves)
+        if t and solves and "n_per_period" in cfg:
+            # a search's own runs where they are stored (a worker without the store's disk keeps none)
+            into = by_unit if kind == "flutter" else by_n
+            into.setdefault(int(cfg["n_per_period"]), []).append(float(t) / float(solves))
+    out.per_solve = {n: statistics.median(v) for n, v in {**by_unit, **by_n}.items()}
+    if runs:
+        out.runs_per_search = float(statistics.median(runs))
+    return out
+
+
+def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, registry) -> float | None:
+    """A unit's expected seconds (``per_solve``: the solver's own figure, where the store has none)."""
+    sec = costs.seconds_a_solve(cfg["n_per_period"]) or per_solve
+    if sec is None:
+        return None
+    whole = _whole_run_solves(cfg, registry)
+    if cfg["kind"] != "flutter":
+        return whole * sec
+    left = max(costs.runs_per_search - costs.done.get(_search_key(cfg), 0.0) / whole, 1.0)
+    return left * whole * sec
 
 
 def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = False) -> SweepPlan:
@@ -125,15 +185,17 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     out.needed = list(an.needed)
     out.adaptive = "stability" in plan["tables"] and not an.complete
     case, solver = plan["case"]["name"], plan["solver"]["name"]
-    sec, runs = stored_step_seconds(store, case, solver, plan["solver"]["settings"])
+    costs = stored_costs(store, case, solver, plan["solver"]["settings"])
+    hint = None
     out.basis = "from this store's units of the same solver and settings"
-    if sec is None:
+    if not costs.per_solve:
         flow = registry.solver(solver)(**plan["solver"]["settings"])
         hint = getattr(flow, "step_seconds", lambda: None)()
         if hint is not None:
-            sec, out.basis = float(hint), f"from {solver}'s own step cost, measured on its development machine: an estimate"
-    if sec is not None and math.isfinite(sec):
-        out.seconds = sum(_unit_solves(c, runs, registry) for c in out.needed) * sec
+            out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
+    each = [_unit_seconds(c, costs, hint, registry) for c in out.needed]
+    if all(t is not None and math.isfinite(t) for t in each):
+        out.seconds = float(sum(each))
     return out
 
 
@@ -144,4 +206,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["SweepPlan", "eta_seconds", "plan_sweep", "stored_step_seconds"]
+__all__ = ["StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "stored_costs"]
