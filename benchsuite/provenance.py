@@ -16,15 +16,23 @@ from pathlib import Path
 import numpy as np
 
 
-@lru_cache(maxsize=1)
-def git_commit() -> str:
-    """``HEAD`` of the repository the package is imported from (``+dirty`` if it has changes), else ``unknown``."""
-    here = Path(__file__).resolve().parent
+#: Top-level folders of generated evidence (reports, a results store), not code: changes there do
+#: not make the code ``+dirty`` (a sweep writes its manifest under ``reports/`` as it starts).
+GENERATED = ("reports", "results")
+
+
+@lru_cache(maxsize=4)
+def git_commit(where: str | None = None) -> str:
+    """``HEAD`` of the repository the package is imported from (or the one at ``where``), with
+    ``+dirty`` where tracked files outside :data:`GENERATED` have changes; else ``unknown``."""
+    here = Path(where) if where is not None else Path(__file__).resolve().parent
     try:
         head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
                               timeout=10, check=True).stdout.strip()
         dirty = subprocess.run(["git", "--no-optional-locks", "-C", str(here), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True, timeout=10).stdout.strip()
+                                "--untracked-files=no", "--", ":(top)",
+                                *(f":(exclude,top){d}" for d in GENERATED)],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return head + ("+dirty" if dirty else "") if head else "unknown"

@@ -107,3 +107,36 @@ def test_a_setting_added_after_stored_units_keeps_their_keys_at_its_default():
     assert config_key({"settings": stored_settings(after, {**old, "multigrid": 1})}) == config_key({"settings": old})
     assert stored_settings(after, {**old, "multigrid": 3}) == {**old, "multigrid": 3}
     assert stored_settings(before, {"cfl": 3.5}) == {"cfl": 3.5}  # keyed settings stay at their default
+
+
+def test_the_commit_is_dirty_for_code_changes_not_for_generated_reports(tmp_path):
+    """A sweep writes its manifest under ``reports/`` as it starts: that must not mark the runs it
+    then computes ``+dirty``; a changed tracked file elsewhere (code, a case) must."""
+    import shutil
+    import subprocess
+
+    from benchsuite.provenance import git_commit
+
+    if shutil.which("git") is None:
+        pytest.skip("no git on this machine")
+    repo = tmp_path / "repo"
+    (repo / "reports" / "c").mkdir(parents=True)
+    (repo / "pkg").mkdir()
+    (repo / "reports" / "c" / "sweep.json").write_text("{}")
+    (repo / "pkg" / "code.py").write_text("x = 1\n")
+
+    def git(*args):
+        subprocess.run(["git", "-C", str(repo), *args], check=True, capture_output=True,
+                       env={**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t",
+                            "GIT_COMMITTER_EMAIL": "t@t"})
+
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-q", "-m", "one")
+    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    (repo / "reports" / "c" / "sweep.json").write_text('{"schemes": ["hlm4"]}')
+    assert git_commit(str(repo / "pkg")) == head
+    git_commit.cache_clear()
+    (repo / "pkg" / "code.py").write_text("x = 2\n")
+    assert git_commit(str(repo / "pkg")) == head + "+dirty"
+    git_commit.cache_clear()
