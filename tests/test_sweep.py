@@ -530,3 +530,18 @@ def test_a_unit_finds_the_files_its_case_names(tmp_path):
     assert case_from_config(cfg["case"], "euler3d").source is None
     assert mode_file(case_from_config(cfg["case"], "euler3d", source=plan["case_source"])) == \
         tmp_path / "agard445.6" / "agard_modes.csv"
+
+
+def test_a_finished_unit_s_line_gives_the_verdict_not_the_search_s_raw_status():
+    """A search that found the root of a mode turning at 3.1 times the reference flutter frequency
+    (outside 0.5-2) stored status ``ok`` (the search's own): its progress line says unstable and why."""
+    from benchsuite.sweep.units import outcome_text
+
+    rule = {"band": [0.5, 2.0], "omega_ref": 0.4225, "xtol": 1e-4}
+    run = {"vstar": 0.39, "search_growth_rate": 1e-3, "frequency": 1.315, "status": "ok", "wall_time_s": 10.0}
+    parasitic = {"status": "ok", "flutter_speed_index": 0.3863, "growing_frequency": 1.315, "runs": [run],
+                 "parasitic_rule": rule}
+    text = outcome_text(parasitic)
+    assert text.startswith("unstable: root V* = 0.3863 of a parasitic mode") and "3.11x" in text
+    flutter = dict(parasitic, growing_frequency=0.41, runs=[dict(run, frequency=0.41)])
+    assert outcome_text(flutter) == "ok V*_f = 0.3863 (1 runs, 10 s)"

@@ -21,7 +21,7 @@ import numpy as np
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver
 from benchsuite.executors import limit_blas_threads
-from benchsuite.flutter import flutter_search, run_summary
+from benchsuite.flutter import flutter_search, root_status, run_summary
 from benchsuite.sweep.plan import case_from_config
 
 
@@ -172,11 +172,21 @@ def unit_label(cfg: dict) -> str:
 
 
 def outcome_text(result: dict) -> str:
-    """``ok V*_f = 0.8304 (5 runs, 312 s)``: a finished unit's result in a few words."""
-    text = str(result.get("status", "?"))
+    """``ok V*_f = 0.8304 (5 runs, 312 s)``: a finished unit's result in a few words; a flutter
+    search's with its verdict (:func:`~benchsuite.flutter.root_status`: a root of a parasitic mode
+    is ``unstable``, with the mode's frequency)."""
+    status = str(result.get("status", "?"))
+    omega_ref = (result.get("parasitic_rule") or {}).get("omega_ref")
+    if "runs" in result and omega_ref:
+        status = root_status(result, omega_ref)
+    text = status
     vf = result.get("flutter_speed_index")
-    if vf is not None:
+    if vf is not None and status == "ok":
         text += f" V*_f = {vf:.6g}"
+    elif vf is not None:
+        w = result.get("growing_frequency")
+        text += f": root V* = {vf:.6g} of a parasitic mode" + (
+            f" (frequency {w:.4g}, {w / omega_ref:.2f}x the reference flutter frequency {omega_ref:.4g})" if w and omega_ref else "")
     elif result.get("growth_rate") is not None and math.isfinite(result["growth_rate"]):
         text += f" growth {result['growth_rate']:.4g}"
     runs = result.get("runs") or []
