@@ -198,3 +198,25 @@ def test_a_supersonic_free_stream_converges_with_lift_below_ackeret_s(registry, 
     ackeret = 4.0 * math.radians(1.0) / math.sqrt(1.2**2 - 1.0)
     assert sol.steady_info["residual_drop"] <= sol.settings["steady_drop"]
     assert 0.3 * ackeret < sol.steady_info["cl"] < ackeret
+
+
+def test_a_step_that_reaches_the_pseudo_iteration_cap_is_a_warning_once_a_run(registry, case, caplog):
+    """Three iterations cannot drop the residual by 1e-2: the first such step says so (once), with
+    its step and drop; the step log keeps every step's count; a converging run says nothing."""
+    import logging
+
+    capped = _solver(registry, case, pseudo_max_iter=3)
+    with caplog.at_level(logging.WARNING, logger="benchsuite"):
+        capped.start(_setup(case))
+        for n in range(1, 4):
+            capped.advance(np.array([0.002 * n, 0.001 * n, 0.0, 0.0]), np.zeros(4))
+    told = [r.getMessage() for r in caplog.records if "cap of 3 pseudo-iterations" in r.getMessage()]
+    assert len(told) == 1 and "physical step 1 " in told[0]
+    assert [n for n, _ in capped.step_log] == [3, 3, 3] and all(d > 1e-2 for _, d in capped.step_log)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="benchsuite"):
+        small = _solver(registry, case)
+        small.start(_setup(case))
+        small.advance(np.array([0.002, 0.001, 0.0, 0.0]), np.zeros(4))
+    assert not [r for r in caplog.records if "pseudo-iterations" in r.getMessage()]
+    assert small.step_log[0][0] < 300 and small.step_log[0][1] <= 1e-2

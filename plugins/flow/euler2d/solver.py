@@ -366,7 +366,7 @@ class Euler2D(DualTimeSolver):
                 f"residual {r:.3e}, q = {np.asarray(q).round(6).tolist()})"
             )
         self.counters.fluid_solves += 1
-        self.step_log.append((n_it, r / r0))
+        self.log_step(n_it, r, r0)
         run["have_prev"] = True
         run["steps"] += 1
         return self.generalized_forces()

@@ -362,7 +362,7 @@ class Euler3D(DualTimeSolver):
                 break
         self.counters.pseudo_iterations += n_it
         self.counters.fluid_solves += 1
-        self.step_log.append((n_it, r / r0))
+        self.log_step(n_it, r, r0)
         run["have_prev"] = True
         run["steps"] = step
         return self.generalized_forces()

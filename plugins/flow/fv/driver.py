@@ -7,6 +7,7 @@ The kernels objects of both solvers offer the same small protocol: ``fill(*W)``,
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Callable
@@ -17,6 +18,8 @@ from benchsuite.api import BenchsuiteError, FlowSolver, Setting
 from benchsuite.progress import note
 from benchsuite_plugins.flow.fv.dual_time import load_steady, save_steady
 from benchsuite_plugins.flow.fv.taichi_setup import cache_dir
+
+log = logging.getLogger("benchsuite")
 
 __all__ = ["DualTimeSolver", "FlowDivergedError", "cached_steady", "check_settings", "common_settings",
            "steady_iterations"]
@@ -110,3 +113,17 @@ class DualTimeSolver(FlowSolver):
         self.kernels.U.from_numpy(self._steady_U)
         self.kernels.primitives(0, 0.0)
         return self.steady_info
+
+    def log_step(self, n_it: int, r: float, r0: float) -> None:
+        """Keep a physical step's pseudo-iterations and residual drop in ``step_log``; the first step
+        of a run (``self._run``) that reached ``pseudo_max_iter`` short of ``pseudo_tol`` is a warning
+        (once a run): its steps are not converged in pseudo time, so they lag the motion."""
+        s = self.settings
+        drop = r / r0
+        self.step_log.append((n_it, drop))
+        if n_it >= int(s["pseudo_max_iter"]) and drop > s["pseudo_tol"] and not self._run.get("capped"):
+            self._run["capped"] = len(self.step_log)
+            log.warning("%s: physical step %d reached the cap of %d pseudo-iterations with its residual down by "
+                        "%.2g, not %g (pseudo_tol): the run's steps are not converged in pseudo time; raise "
+                        "pseudo_max_iter or use the multigrid", self.name, len(self.step_log),
+                        int(s["pseudo_max_iter"]), drop, s["pseudo_tol"])
