@@ -49,7 +49,12 @@ at the same cycle, residual 1.34e1 against 1.32e1.  More first-order dissipation
 is: ``coarse_e2`` 0.4 converges at ``coarse_cfl`` 3, but in 46, 45 and 48 cycles for the first three
 steps (15.1 s for steps 2-3), where ``coarse_cfl`` 1 (``coarse_e2`` 0.15) takes 21, 25 and 45 cycles
 (11.1 s) and the single grid 45, 53 and 116 iterations (11.1 s) (one thread, at 5eb71d9, beside two
-3D runs).
+3D runs).  On the medium mesh (192 x 56 x 80), the same motion from a steady start converged to a
+drop of 2e-3 (501 iterations; one thread beside two 3D runs, at bf85ed2): the single grid reaches
+the cap of 300 iterations in steps 1 and 2 (277 and 262 s), its forces 0.2 % (F1) and 1.4 % (F2,
+step 1) off the converged step's; three levels (coarse CFL 1) converge in 169, 127 and 213 cycles
+(473, 327 and 579 s: 2.7 s a cycle against 0.9 s a single-grid iteration).  The cycle converges
+where the single grid does not, but not fast: the wall's thin cells again, presumably.
 """
 
 
