@@ -53,3 +53,8 @@ def cpu_model() -> str:
 def machine_info() -> dict:
     return {"hostname": socket.gethostname(), "cores": os.cpu_count(), "cpu_model": cpu_model(),
             "platform": platform.platform(), "python": platform.python_version(), "numpy": np.__version__}
+
+
+# The commit of the code as this process imported it: a long process (a sweep) that saves its first
+# record after a later commit would otherwise name that one, which it does not run.
+git_commit()

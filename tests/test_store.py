@@ -140,3 +140,14 @@ def test_the_commit_is_dirty_for_code_changes_not_for_generated_reports(tmp_path
     (repo / "pkg" / "code.py").write_text("x = 2\n")
     assert git_commit(str(repo / "pkg")) == head + "+dirty"
     git_commit.cache_clear()
+
+
+def test_records_name_the_commit_the_process_imported_not_a_later_one(tmp_path):
+    """A sweep that runs for hours while commits land saves its first record after them: the commit
+    it names is the one its code was imported at (taken at import, not at the first save)."""
+    import subprocess
+    import sys
+
+    script = "import benchsuite.store, benchsuite.provenance as p; print(p.git_commit.cache_info().currsize)"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["1"]      # computed (and kept) as the module was imported
