@@ -202,11 +202,11 @@ def test_the_plan_counts_fluid_solves_so_an_implicit_adams_step_costs_two(tmp_pa
     assert est["ialm2"].seconds == pytest.approx(2 * est["hlm2"].seconds)
     sweep.run_sweep(plans["hlm2"], store, SerialExecutor())
     doc = json.loads(next((tmp_path / "r").rglob("*/flutter/*.json")).read_text())
+    # a local sweep keeps its searches' runs in the store: the figure is theirs, each run's wall time
+    # over its solves
     runs = [json.loads(p.read_text())["result"] for p in (tmp_path / "r").rglob("*/flutter-run/*.json")]
-    if runs:    # the search's runs, each its wall time over its solves
-        per_solve = statistics.median(r["wall_time_s"] / r["fluid_solves"] for r in runs)
-    else:
-        per_solve = doc["result"]["unit_wall_time_s"] / sum(r["fluid_solves"] for r in doc["result"]["runs"])
+    assert len(runs) == len(doc["result"]["runs"])
+    per_solve = statistics.median(r["wall_time_s"] / r["fluid_solves"] for r in runs)
     again = plan_sweep(plans["ialm2"], store)
     assert "from this store's units" in again.basis
     assert again.seconds == pytest.approx(40 * 4.0 * 2 * len(doc["result"]["runs"]) * per_solve)
@@ -229,7 +229,7 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     the whole runs it lacks, at least one.  The figures here by hand."""
     from benchsuite.plugins import default_registry
     from benchsuite.store import ResultsStore
-    from benchsuite.sweep.estimate import StoredCosts, _unit_seconds, stored_costs
+    from benchsuite.sweep.estimate import StoredCosts, _search_key, _unit_seconds, stored_costs
 
     store = ResultsStore(tmp_path)
     _record(store, 25, vstar=0.30, wall_time_s=750.0, fluid_solves=250)       # 3.0 s a solve
@@ -250,9 +250,8 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     assert _unit_seconds(hlm2_25, c, None, reg) == pytest.approx((5 - 376 / 250) * 250 * 3.0)
     other = dict(hlm2_25, scheme="hlm4")                                        # nothing stored: 5 runs
     assert _unit_seconds(other, c, None, reg) == pytest.approx(5 * 250 * 3.0)
-    done = StoredCosts(per_solve={25: 2.0}, runs_per_search=2.0, done={})
-    from benchsuite.sweep.estimate import _search_key
-    done.done[_search_key(other)] = 2000.0                                      # 8 runs' worth already
+    done = StoredCosts(per_solve={25: 2.0}, runs_per_search=2.0,
+                       done={_search_key(other): 2000.0})                       # 8 runs' worth already
     assert _unit_seconds(other, done, None, reg) == pytest.approx(1 * 250 * 2.0)
 
 
