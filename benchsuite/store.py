@@ -10,6 +10,7 @@ by where, so that a result is found again whatever machine or commit asks)::
         flutter/<key>.npz            its first run's time history (at the starting V*)
         stability/<key>.json         one short run: a scheme at one N and one V*
         stability/<key>.npz          its time history
+        <kind>/<key>.claim           while a sweep computes the unit: its claim (not a result)
 
 ``<key>`` is the first 20 hex digits of the SHA-256 of the unit's configuration as canonical JSON
 (sorted keys, no whitespace, floats by ``repr``): case (structure, Mach, perturbation, ...), flow
@@ -22,6 +23,11 @@ directory and moved into place with :func:`os.replace`; the record is written la
 SHA-256 of its array file, so a record is complete or absent.  A record that does not parse, whose
 key does not match its configuration, or whose array file is missing or altered is *corrupt*: it
 is reported and recomputed, never used.
+
+Claims let several sweeps share one store (processes on one machine, or on machines that share the
+disk): a sweep takes a unit's claim (an advisory ``flock`` on ``<key>.claim``) before it computes it,
+and leaves a unit another sweep holds to that sweep.  The kernel drops a claim with the process that
+held it, so a killed sweep leaves nothing stale behind.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ import io
 import json
 import math
 import os
+import socket
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -127,6 +134,56 @@ def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
+# -- claims --------------------------------------------------------------------------------------------
+try:
+    import fcntl
+except ImportError:                          # no advisory locks (Windows): every claim succeeds
+    fcntl = None
+
+
+@dataclass
+class Claim:
+    """A unit's claim, held (an exclusive ``flock``) until :meth:`release` or the process ends."""
+
+    path: Path
+    fd: int | None
+
+    def release(self) -> None:
+        """Drop the claim: the file goes first, so that no one locks a name about to vanish."""
+        if self.fd is None:
+            return
+        try:
+            self.path.unlink()
+        except OSError:
+            pass
+        os.close(self.fd)
+        self.fd = None
+
+
+def _take_claim(path: Path, holder: dict) -> Claim | None:
+    if fcntl is None:
+        return Claim(path, None)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(8):
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:                      # another open file holds it: a live sweep
+            os.close(fd)
+            return None
+        try:
+            same = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:                         # its holder released it (and unlinked it) as we opened it
+            os.close(fd)
+            continue
+        os.ftruncate(fd, 0)
+        os.write(fd, json.dumps(holder).encode())
+        return Claim(path, fd)
+    return None
+
+
 # -- records --------------------------------------------------------------------------------------
 @dataclass
 class Record:
@@ -168,6 +225,29 @@ class ResultsStore:
 
     def record_path(self, config: dict) -> Path:
         return self.directory(config["case"]["name"], config["solver"]["name"]) / config["kind"] / f"{config_key(config)}.json"
+
+    def claim_path(self, config: dict) -> Path:
+        return self.record_path(config).with_suffix(".claim")
+
+    # -- claims --------------------------------------------------------------------------------------
+    def claim(self, config: dict) -> Claim | None:
+        """Take the unit's claim, or ``None`` where another sweep (process or open claim) holds it."""
+        holder = {"host": socket.gethostname(), "pid": os.getpid(), "since": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        return _take_claim(self.claim_path(config), holder)
+
+    def claim_holder(self, config: dict) -> dict | None:
+        """Who holds the unit's claim (host, pid, since), or ``None`` where no live sweep holds it."""
+        path = self.claim_path(config)
+        if fcntl is None or not path.exists():
+            return None
+        probe = _take_claim(path, {})
+        if probe is not None:                # no one held it: a leftover file
+            probe.release()
+            return None
+        try:
+            return json.loads(path.read_text() or "{}")
+        except (OSError, json.JSONDecodeError):
+            return {}
 
     # -- read ----------------------------------------------------------------------------------------
     def load(self, config: dict) -> Record | None:

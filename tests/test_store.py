@@ -151,3 +151,40 @@ def test_records_name_the_commit_the_process_imported_not_a_later_one(tmp_path):
     script = "import benchsuite.store, benchsuite.provenance as p; print(p.git_commit.cache_info().currsize)"
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["1"]      # computed (and kept) as the module was imported
+
+
+def test_a_claim_is_held_until_released_or_its_holder_dies(tmp_path):
+    """Sweeps sharing a store claim a unit before computing it: a second claim is refused while the
+    first is held (also within one process), the holder is named, and a process killed holding a
+    claim frees it (the kernel drops its lock: nothing stale to clean up)."""
+    import subprocess
+    import sys
+
+    store, cfg = ResultsStore(tmp_path), _config()
+    mine = store.claim(cfg)
+    assert mine is not None and store.claim(cfg) is None
+    assert store.claim_holder(cfg)["pid"] == os.getpid()
+    assert store.claim(_config(n_per_period=41)) is not None          # another unit: free
+    mine.release()
+    assert store.claim_holder(cfg) is None and not store.claim_path(cfg).exists()
+    again = store.claim(cfg)
+    assert again is not None
+    again.release()
+
+    code = ("import json, os, sys\nfrom benchsuite.store import ResultsStore\n"
+            "c = ResultsStore(sys.argv[1]).claim(json.loads(sys.argv[2]))\n"
+            "print(c is not None, flush=True)\nsys.stdin.readline()\nos._exit(9)\n")
+    child = subprocess.Popen([sys.executable, "-c", code, str(tmp_path), json.dumps(cfg)],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "True"
+        assert store.claim(cfg) is None and store.claim_holder(cfg)["pid"] == child.pid
+    finally:
+        child.stdin.write("\n")
+        child.stdin.close()
+        child.wait(timeout=60)
+    assert child.returncode == 9 and store.claim_path(cfg).exists()      # died without releasing
+    assert store.claim_holder(cfg) is None
+    taken = store.claim(cfg)
+    assert taken is not None
+    taken.release()

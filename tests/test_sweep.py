@@ -349,6 +349,30 @@ def test_interrupted_sweep_resumes(tmp_path):
     assert table(resumed) == table(reference)
 
 
+def test_two_sweeps_on_one_store_split_its_units(tmp_path):
+    """The same sweep started twice on one store (two processes, here two threads: a claim is
+    refused within a process too) computes each unit once between them, and both end with the
+    whole sweep's tables; no claim is left behind."""
+    import threading
+
+    reference = run_sweep(small_plan(), ResultsStore(tmp_path / "ref"), SerialExecutor())
+    store, outs = ResultsStore(tmp_path / "shared"), {}
+
+    def sweep(name):
+        outs[name] = run_sweep(small_plan(), store, SerialExecutor(), poll_s=0.05)
+
+    threads = [threading.Thread(target=sweep, args=(n,)) for n in "ab"]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=600)
+    a, b = outs["a"], outs["b"]
+    assert a.computed + b.computed == reference.computed and a.computed and b.computed
+    assert not a.failures and not b.failures
+    assert table(a) == table(reference) and table(b) == table(reference)
+    assert not list((tmp_path / "shared").rglob("*.claim"))
+
+
 def test_a_flutter_unit_stopped_part_way_resumes_from_its_runs(tmp_path, monkeypatch):
     """A worker's flutter search keeps each run in the store (``runs``): stopped at its third run, the
     unit computed again runs only the rest and gives the uninterrupted unit's root, runs and history

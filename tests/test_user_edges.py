@@ -326,3 +326,24 @@ def test_the_plan_counts_a_failed_unit_as_one_to_compute(tmp_path):
     store.save(cfg, {"status": "failed", "error": "made up", "traceback": ""})
     again = plan_sweep(plan, store)
     assert len(again.needed) == 1 and again.stored == 0
+
+
+def test_the_plan_says_which_units_another_sweep_is_computing(tmp_path):
+    """A second sweep on a store is told, before it starts, how many of its units the first holds."""
+    from benchsuite.simulate import resolve_case
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan
+    from benchsuite.sweep.estimate import plan_sweep
+
+    plan = make_plan(resolve_case("typical-section"), "theodorsen", ["hlm4"], [40, 80], periods=6.0,
+                     tables="convergence")
+    store = ResultsStore(tmp_path)
+    first, _ = plan_sweep(plan, store).needed
+    held = store.claim(first)
+    try:
+        told = plan_sweep(plan, store)
+        assert len(told.needed) == 2 and told.elsewhere == 1
+        assert "1 of them another sweep on this store is computing now" in told.text()
+    finally:
+        held.release()
+    assert plan_sweep(plan, store).elsewhere == 0

@@ -44,6 +44,7 @@ class SweepPlan:
     seconds: float | None = None                    # estimated wall time of the needed units, one worker
     basis: str = ""                                 # where the seconds a step come from
     adaptive: bool = False                          # stability scans add units as verdicts come in
+    elsewhere: int = 0                              # needed units another sweep on this store computes now
 
     def text(self, workers: int = 1) -> str:
         kinds = {}
@@ -53,7 +54,10 @@ class SweepPlan:
         est = ("time unknown (no stored units of this solver, and it gives no step cost)" if self.seconds is None
                else f"about {_duration(self.seconds / max(workers, 1))} on {workers} worker(s) ({self.basis})")
         more = "; the stability scans add units as their verdicts come in" if self.adaptive else ""
-        return f"plan: {len(self.needed)} units to compute now ({what}), {self.stored} stored and reused; {est}{more}"
+        other = (f"; {self.elsewhere} of them another sweep on this store is computing now (left to it)"
+                 if self.elsewhere else "")
+        return (f"plan: {len(self.needed)} units to compute now ({what}), {self.stored} stored and reused; "
+                f"{est}{more}{other}")
 
 
 def _duration(s: float) -> str:
@@ -183,6 +187,7 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     an = planner.analyse(lookup)
     out.stored = len(stored)
     out.needed = list(an.needed)
+    out.elsewhere = sum(store.claim_holder(c) is not None for c in out.needed)
     out.adaptive = "stability" in plan["tables"] and not an.complete
     case, solver = plan["case"]["name"], plan["solver"]["name"]
     costs = stored_costs(store, case, solver, plan["solver"]["settings"])

@@ -100,13 +100,20 @@ def _unit_cost(config: dict, registry) -> float:
 
 
 def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
-              registry=None, progress: bool = False, warn: Callable[[str], None] | None = None) -> SweepOutcome:
+              registry=None, progress: bool = False, warn: Callable[[str], None] | None = None,
+              poll_s: float = 10.0) -> SweepOutcome:
     """Run (or reuse) every unit a plan needs; store each as it finishes.
 
     Units already stored are reused (unless ``force``); a corrupt record is reported through ``warn``
     and recomputed.  A unit that raises, or whose worker dies, is recorded as failed (its record
     holds the error) and the sweep goes on.  Interrupting (``KeyboardInterrupt``) keeps what is
     stored; a later call resumes from it.
+
+    Each unit is claimed in the store before it is computed (:meth:`ResultsStore.claim`), so the same
+    sweep started in several processes on one store splits its units between them: a unit another
+    sweep holds is left to it, and once nothing else is left this one waits (polling every
+    ``poll_s`` seconds) for those units, takes the ones whose holder died, and goes on with what
+    their results make needed (the stability scans' next N).
     """
     from benchsuite.plugins import default_registry
 
@@ -130,6 +137,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     queued: set[str] = set()
     in_flight: dict[cf.Future, str] = {}
     suspects: list[str] = []         # units in flight when a worker died: rerun one at a time
+    claims: dict[str, Any] = {}      # key -> this sweep's claim of a unit it computes
+    elsewhere: dict[str, dict] = {}  # key -> (config) of units another sweep holds
     breaks: dict[str, int] = {}
     seq = itertools.count()
     work = {"done": 0.0, "total": 0.0}
@@ -156,7 +165,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
 
     def enqueue(cfg: dict) -> None:
         key = planner.key_of(cfg)
-        if key in queued or key in known:
+        if key in queued or key in known or key in elsewhere:
             return
         queued.add(key)
         configs[key] = cfg
@@ -188,6 +197,42 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             known[key] = store.save(cfg, {"status": "failed", "error": err, "traceback": detail},
                                     None, {**provenance(), "executor": out.executor})
             bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: failed: {err}")
+        if key in claims:                    # stored first: whoever claims it next finds the record
+            claims.pop(key).release()
+
+    def take(key: str) -> bool:
+        """Claim a queued unit for this sweep; ``False`` where another sweep holds it or has stored it."""
+        cfg = configs[key]
+        claim = store.claim(cfg)
+        if claim is None:
+            queued.discard(key)
+            work["total"] -= _unit_cost(cfg, registry)
+            elsewhere[key] = cfg
+            holder = store.claim_holder(cfg) or {}
+            who = f" (pid {holder['pid']} on {holder['host']})" if "pid" in holder and "host" in holder else ""
+            bar.unit(f"{unit_label(cfg)}: another sweep is computing it{who}; left to it")
+            return False
+        if not force:
+            try:
+                rec = store.load(cfg)        # finished by another sweep since this one looked
+            except CorruptResult:
+                rec = None
+            if rec is not None and rec.status != "failed":
+                claim.release()
+                queued.discard(key)
+                work["total"] -= _unit_cost(cfg, registry)
+                known[key] = rec
+                out.reused += 1
+                return False
+        claims[key] = claim
+        return True
+
+    def look_elsewhere() -> None:
+        """Units another sweep held: stored now (the analysis finds them), or free again (a holder that
+        died: queued here)."""
+        for key, cfg in list(elsewhere.items()):
+            if store.record_path(cfg).exists() or store.claim_holder(cfg) is None:
+                elsewhere.pop(key)
 
     def broken_pool() -> None:
         """A worker died: every unit in flight is a suspect, to be rerun alone on a fresh pool."""
@@ -228,7 +273,11 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             out.analysis = an
             refresh()
             if not queue and not in_flight and not suspects:
-                break
+                if not elsewhere:
+                    break
+                time.sleep(poll_s)           # what is left, another sweep computes: wait for it
+                look_elsewhere()
+                continue
             capacity = 1 if suspects else max(1, int(getattr(executor, "n_workers", 1)))
             while len(in_flight) < capacity:
                 if suspects:
@@ -239,7 +288,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
                 if not queue:
                     break
                 _, _, key = heapq.heappop(queue)
-                submit(key)
+                if take(key):
+                    submit(key)
             if not in_flight:
                 continue
             done, _ = cf.wait(list(in_flight), timeout=0.5, return_when=cf.FIRST_COMPLETED)
@@ -261,6 +311,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             fut.cancel()
         raise
     finally:
+        for claim in claims.values():
+            claim.release()
         bar.close()
         if own_executor:
             executor.shutdown()
