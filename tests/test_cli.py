@@ -233,3 +233,29 @@ def test_sweep_xtol_and_first_step_reach_every_search(tmp_path, capsys):
     v0, v1 = tight["result"]["flutter_speed_index"], loose["result"]["flutter_speed_index"]
     assert abs(v1 / v0 - 1.0) < 1e-4
     assert main(["sweep", "--case", "typical-section", "--xtol", "0", "--dry-run"]) == ExitCode.USAGE_ERROR
+
+
+def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, capsys):
+    """Pieces of a sweep (a scheme each) then ``--stored-only`` with the whole sweep's arguments: the
+    manifest and the reports are the whole sweep's, the units no piece ran shown missing, and nothing
+    is computed (no unit added to the store)."""
+    import json as _json
+
+    res, rep = tmp_path / "res", tmp_path / "rep"
+    base = ["sweep", "--case", "typical-section", "--solver", "theodorsen", "--tables", "convergence",
+            "--executor", "serial", "--results", str(res), "--reports", str(rep)]
+    for piece in ("hlm2", "ia-rk"):
+        assert main([*base, "--schemes", piece, "--n-per-period", "40", "--no-report"]) == ExitCode.OK
+    units = sorted(p.name for p in res.rglob("flutter/*.json"))
+    assert len(units) == 2
+    capsys.readouterr()
+    assert main([*base, "--schemes", "hlm2,ia-rk", "--n-per-period", "40,80", "--stored-only", "--json"]) == ExitCode.OK
+    out = _json.loads(capsys.readouterr().out)
+    assert out["counts"] == {"total": 2, "reused": 2, "computed": 0, "failed": 0}
+    assert sorted(p.name for p in res.rglob("flutter/*.json")) == units
+    manifest = _json.loads((res / "typical-section" / "theodorsen" / "sweep.json").read_text())
+    assert manifest["status"] == "incomplete" and manifest["plan"]["schemes"] == ["hlm2", "ia-rk"]
+    assert manifest["plan"]["n_per_period"] == [40, 80]
+    text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
+    assert "missing" in text
+    assert main([*base, "--stored-only", "--force"]) == ExitCode.USAGE_ERROR

@@ -9,7 +9,7 @@ from benchsuite import report, sweep
 from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
                                    check_cache_dir, command_line, console, output_dir, positive)
 from benchsuite.config import setting
-from benchsuite.errors import ExitCode
+from benchsuite.errors import ExitCode, UsageError
 from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
@@ -44,6 +44,9 @@ def add_cli(subparsers) -> None:
     p.add_argument("--no-report", action="store_true", help="do not write the reports at the end")
     p.add_argument("--dry-run", action="store_true", help="print the plan (units, stored ones, estimated time) and stop")
     p.add_argument("--force", action="store_true", help="recompute every unit, ignoring stored results")
+    p.add_argument("--stored-only", action="store_true",
+                   help="compute nothing: the sweep's manifest and reports from the units stored so far (the "
+                        "last call after sweeps run in pieces; what is missing shows as missing)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help=SET_HELP)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
     p.set_defaults(func=cmd_sweep)
@@ -84,12 +87,18 @@ def cmd_sweep(args) -> int:
         else:
             print(planned.text(workers))
         return ExitCode.OK
-    executor = make_executor(kind, workers=args.workers, scheduler=args.scheduler)   # a bad scheduler: one line
+    if args.stored_only and args.force:
+        raise UsageError("--stored-only computes nothing: it cannot --force a recomputation")
+    executor = (make_executor("serial") if args.stored_only
+                else make_executor(kind, workers=args.workers, scheduler=args.scheduler))  # a bad scheduler: one line
     if not args.json:
-        err.print(planned.text(workers), highlight=False)
+        err.print(planned.text(workers) if not args.stored_only else
+                  f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
+                  highlight=False)
     try:
         outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
-                            warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False))
+                            warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False),
+                            compute=not args.stored_only)
     except KeyboardInterrupt:
         executor.shutdown(wait=False, cancel_futures=True)
         err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)

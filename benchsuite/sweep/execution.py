@@ -101,7 +101,7 @@ def _unit_cost(config: dict, registry) -> float:
 
 def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
               registry=None, progress: bool = False, warn: Callable[[str], None] | None = None,
-              poll_s: float = 10.0) -> SweepOutcome:
+              poll_s: float = 10.0, compute: bool = True) -> SweepOutcome:
     """Run (or reuse) every unit a plan needs; store each as it finishes.
 
     Units already stored are reused (unless ``force``); a corrupt record is reported through ``warn``
@@ -114,6 +114,9 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     sweep holds is left to it, and once nothing else is left this one waits (polling every
     ``poll_s`` seconds) for those units, takes the ones whose holder died, and goes on with what
     their results make needed (the stability scans' next N).
+
+    ``compute=False`` computes nothing: the outcome is the analysis of what is stored (the units
+    still needed are its ``analysis.needed``), and the manifest is not touched.
     """
     from benchsuite.plugins import default_registry
 
@@ -129,8 +132,9 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     out = SweepOutcome(plan=plan, analysis=Analysis(plan=plan), known=known, failures=failures,
                        executor=getattr(executor, "describe", lambda: type(executor).__name__)())
     t_start = time.perf_counter()
-    store.save_manifest(plan["case"]["name"], plan["solver"]["name"],
-                        {"plan": plan, "status": "running", "provenance": provenance()})
+    if compute:
+        store.save_manifest(plan["case"]["name"], plan["solver"]["name"],
+                            {"plan": plan, "status": "running", "provenance": provenance()})
 
     queue: list = []                 # (priority, seq, key)
     configs: dict[str, dict] = {}
@@ -268,9 +272,11 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     try:
         while True:
             an = planner.analyse(lookup)
+            out.analysis = an
+            if not compute:
+                break
             for cfg in an.needed:
                 enqueue(cfg)
-            out.analysis = an
             refresh()
             if not queue and not in_flight and not suspects:
                 if not elsewhere:
