@@ -223,7 +223,10 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
             ax.set_title(s, fontsize=10)
             ax.set_ylabel("α (rad)")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7, loc="upper left")
+            if ax.lines:
+                ax.legend(fontsize=7, loc="upper left")
+            else:                            # no flutter point stored for this scheme (missing, unstable)
+                ax.text(0.5, 0.5, "no flutter point stored", transform=ax.transAxes, ha="center", fontsize=8)
         for ax in axes[-2:]:
             ax.set_xlabel("t / T_f (flutter periods)")
         fig.suptitle(f"{case} · {solver}: pitch at V* = {an.vstar0:.5g}, several N", fontsize=11)
