@@ -142,16 +142,21 @@ def modal_structure(generalized_masses, frequencies=None, mu: float | None = Non
 
 def structure_from_case(case: Case) -> Structure:
     """Build the structure a case describes (``[structure]`` table of its TOML)."""
-    s = dict(case.structure)
+    return structure_from_config(case.name, case.structure)
+
+
+def structure_from_config(name: str, structure: dict) -> Structure:
+    """Build a structure from a case's ``[structure]`` table (``name``: the case's, for messages)."""
+    s = dict(structure)
     kind = s.pop("kind", "typical-section")
     for key, value in s.items():
         values = value if isinstance(value, (list, tuple)) else [value]
         if any(isinstance(v, float) and not np.isfinite(v) for v in values):
-            raise BenchsuiteError(f"case {case.name!r}: [structure] {key} = {value!r} is not a finite number")
+            raise BenchsuiteError(f"case {name!r}: [structure] {key} = {value!r} is not a finite number")
     if kind == "typical-section":
         missing = [k for k in TYPICAL_SECTION_KEYS if k not in s]
         if missing:
-            raise BenchsuiteError(f"case {case.name!r}: [structure] lacks {missing[0]!r} (typical section needs {', '.join(TYPICAL_SECTION_KEYS)})")
+            raise BenchsuiteError(f"case {name!r}: [structure] lacks {missing[0]!r} (typical section needs {', '.join(TYPICAL_SECTION_KEYS)})")
         extra = {k: s[k] for k in ("zeta_h", "zeta_alpha") if k in s}
         return typical_section(*(float(s[k]) for k in TYPICAL_SECTION_KEYS), **extra)
     if kind == "modal":
@@ -159,10 +164,10 @@ def structure_from_case(case: Case) -> Structure:
         if not missing and "frequencies" not in s and "generalized_stiffnesses" not in s:
             missing = ["frequencies"]
         if missing:
-            raise BenchsuiteError(f"case {case.name!r}: [structure] lacks {missing[0]!r} (modal needs "
+            raise BenchsuiteError(f"case {name!r}: [structure] lacks {missing[0]!r} (modal needs "
                                   f"{', '.join(MODAL_KEYS)}, and frequencies or generalized_stiffnesses)")
         return modal_structure(**s)
-    raise BenchsuiteError(f"case {case.name!r}: unknown structure kind {kind!r} (typical-section or modal)")
+    raise BenchsuiteError(f"case {name!r}: unknown structure kind {kind!r} (typical-section or modal)")
 
 
 def initial_state(case: Case) -> tuple[NDArray, NDArray]:

@@ -356,3 +356,33 @@ def test_cost_per_flutter_period_counts_solves_pseudo_iterations_and_cpu(stored,
     r = rows[("hlm2", 20)]
     assert line.split("|")[2].strip() == (f"{r['fluid_solves_per_period']:.0f} / {r['pseudo_iterations_per_period']:.0f} / "
                                           f"{r['cpu_time_per_period_s']:.3g}")
+
+
+def test_the_report_says_at_which_frequency_an_unstable_scheme_grows():
+    """A parasitic root and a response growing at every speed: the growing mode's frequency, its ratio
+    to the flutter frequency, the nearest in-vacuo mode, the highest mode's samples a period, and
+    whether it turns in the flutter band; figures by hand."""
+    import types
+
+    from benchsuite.report.markdown import growing_modes_text
+    from benchsuite.report.rows import GROWING_KEYS, growing_mode
+
+    natural, wf = (0.25, 1.0, 2.8), 0.5
+    root = {"flutter_speed_index": 0.5, "growing_frequency": 4.0, "runs": []}
+    g = growing_mode(root, 20, wf, natural)
+    assert (g["kind"], g["vstar"], g["frequency"], g["frequency_ratio"], g["nearest_mode"], g["parasitic"]) == \
+        ("parasitic root", 0.5, 4.0, 8.0, 3, True)
+    assert g["highest_mode_samples"] == pytest.approx(20 * 0.5 / 2.8)
+    runs = [{"vstar": 0.4, "search_growth_rate": 0.3, "frequency": 2.0, "status": "diverged"},
+            {"vstar": 0.1, "search_growth_rate": 0.2, "frequency": 0.9, "status": "diverged"},
+            {"vstar": 0.2, "search_growth_rate": 0.2, "frequency": 0.6, "status": "ok"}]
+    everywhere = growing_mode({"flutter_speed_index": None, "runs": runs}, 20, wf, natural)
+    assert (everywhere["kind"], everywhere["vstar"], everywhere["frequency"], everywhere["nearest_mode"]) == \
+        ("grows at every V*", 0.1, 0.6, 2)        # the whole run nearest the lowest speed, not the diverged one
+    assert everywhere["parasitic"] is False and everywhere["frequency_ratio"] == pytest.approx(1.2)
+    assert set(g) == set(GROWING_KEYS)
+    rows = [{"scheme": "x", "n_per_period": 20, "status": "unstable", **{f"growing_{k}": v for k, v in g.items()}},
+            {"scheme": "y", "n_per_period": 20, "status": "ok", **{f"growing_{k}": None for k in GROWING_KEYS}}]
+    text = "\n".join(growing_modes_text(rows, types.SimpleNamespace(natural_frequencies=natural, omega_ref=wf)))
+    assert "| x | 20 | root at V\\* = 0.5 | 4 | 8 | 3 (2.8); above every mode | 3.57 | parasitic |" in text
+    assert "| y |" not in text

@@ -112,6 +112,21 @@ def test_flutter_search_reports_numerical_instability():
     res = found.as_dict()
     assert res["status"] == "unstable" and res["flutter_speed_index"] is None
     assert all(r["search_growth_rate"] > 0 for r in res["runs"])
+    # what the report says of it: the mode growing at the lowest speed turns outside the flutter band.
+    # Isogai's in-vacuo frequencies by hand: det(K - lam M) = 0 with M = [[1, 1.8], [1.8, 3.48]],
+    # K = diag(1, 3.48) gives sqrt(3.48) (1 - lam) = +-1.8 lam, lam = s / (s +- 1.8), s = sqrt(3.48)
+    from benchsuite.report.rows import growing_mode
+    from benchsuite.simulate import flutter_frequency
+    from benchsuite.structure import structure_from_case
+
+    s = math.sqrt(3.48)
+    natural = tuple(structure_from_case(case).natural_frequencies())
+    assert natural == pytest.approx((math.sqrt(s / (s + 1.8)), math.sqrt(s / (s - 1.8))), rel=1e-12)
+    wf = flutter_frequency(case, flow)
+    grows = growing_mode(res, 10, wf, natural)
+    assert grows["kind"] == "grows at every V*" and grows["vstar"] == min(r["vstar"] for r in res["runs"])
+    assert grows["parasitic"] and grows["frequency"] > 2.0 * wf and grows["nearest_mode"] == 2
+    assert grows["highest_mode_samples"] == pytest.approx(10 * wf / natural[1])
 
 
 def test_flutter_search_stops_refining_a_parasitic_root(monkeypatch):

@@ -139,6 +139,35 @@ def _per_period_table(by: dict, schemes: list[str], ns: list[int]) -> list[str]:
             ""]
 
 
+def growing_modes_text(rows: list[dict], an) -> list[str]:
+    """Where a search found no flutter point, the mode that grows: a flutter mode or a parasitic one."""
+    bad = [r for r in rows if r["status"] == "unstable" and r.get("growing_kind")]
+    if not bad:
+        return []
+    natural = an.natural_frequencies
+    modes = ", ".join(f"{i + 1}: {w:.4g}" for i, w in enumerate(natural))
+    out = []
+    for r in bad:
+        w = r["growing_frequency"]
+        where = (f"root at V\\* = {r['growing_vstar']:.6g}" if r["growing_kind"] == "parasitic root"
+                 else f"grows down to V\\* = {fmt(r['growing_lowest_vstar'], '.4g')}")
+        mode = "—" if r["growing_nearest_mode"] is None else \
+            f"{r['growing_nearest_mode']} ({natural[r['growing_nearest_mode'] - 1]:.4g})" + \
+            ("; above every mode" if w is not None and natural and w > 1.2 * max(natural) else "")
+        verdict = "—" if r["growing_parasitic"] is None else ("parasitic" if r["growing_parasitic"] else "the flutter band")
+        out.append([r["scheme"], fmt(r["n_per_period"], "d"), where, fmt(w, ".4g"), fmt(r["growing_frequency_ratio"], ".3g"),
+                    mode, fmt(r["growing_highest_mode_samples"], ".3g"), verdict])
+    return ["Where a search found no flutter point (`unstable`), the mode that grows: its frequency (units of the "
+            "structure's reference frequency, as ω_f = " + f"{an.omega_ref:.4g}), that over ω_f, the in-vacuo "
+            f"structural mode nearest it (the structure's natural frequencies, {modes}), the samples a period of "
+            f"the highest structural mode at that N (N ω_f / ω_max), and whether it turns in the flutter band "
+            f"({PARASITIC_BAND[0]:g}–{PARASITIC_BAND[1]:g} × ω_f) or outside it (a parasitic, numerical mode). Where "
+            "the response grows at every speed, the mode of the lowest-speed run; for a parasitic root, the mode "
+            "growing just beyond it.", "",
+            markdown_table(["scheme", "N", "search", "growing mode's ω", "ω / ω_f", "nearest structural mode",
+                            "highest-mode samples", "turns in"], out), ""]
+
+
 def write_reports(data: SweepData, reports_root: str | Path, command: str | None = None) -> list[Path]:
     """Write ``report.md``, the CSV tables and the figures under ``reports_root/<case>/<solver>/``."""
     plan = data.plan
@@ -171,6 +200,7 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                               [r + [order_text(t["orders"].get(r[0]), t["orders_asymptotic"].get(r[0]))] for r in
                                wide(t["convergence"], schemes, ns, error_cell)]),
                ""]
+        md += growing_modes_text(t["convergence"], an)
         own, who, how = t["self_converged"]
         if own is not None:
             if how == "estimates":

@@ -12,10 +12,42 @@ import numpy as np
 
 from benchsuite.report.data import SweepData, ok_record, stability_limits
 from benchsuite.store import Record
+from benchsuite.flutter import growing_run, is_parasitic
 from benchsuite.sweep import is_failed, root_status
 
 
 REPORT_PERIODS = 20.0   # the paper's Table 2 times 20 flutter periods
+
+
+GROWING_KEYS = ("kind", "vstar", "lowest_vstar", "frequency", "frequency_ratio", "nearest_mode", "parasitic",
+                "highest_mode_samples")
+
+
+def growing_mode(res: dict, n: int, omega_ref: float, natural: tuple) -> dict:
+    """Of a flutter search that found no flutter point, the mode that grows: its frequency (units of
+    the structure's reference frequency), that over the flutter frequency, the in-vacuo mode nearest it
+    (1-based) and whether it is parasitic (outside ``PARASITIC_BAND`` times ``omega_ref``); and the
+    samples a period of the highest structural mode at this N (``N omega_ref / omega_max``).
+
+    For a parasitic root the mode growing beyond it (the record's ``growing_frequency``, else found
+    again from the runs); where the response grows at every speed, the mode of the lowest-speed run
+    (the one that grows even there)."""
+    runs = res.get("runs") or []
+    root = res.get("flutter_speed_index")
+    w = res.get("growing_frequency") if root is not None else None
+    where = root
+    if w is None and runs and all("search_growth_rate" in r for r in runs):
+        where = root if root is not None else min(r["vstar"] for r in runs)
+        w = growing_run(runs, where)["frequency"]
+    out = {"kind": "parasitic root" if root is not None else "grows at every V*", "vstar": where,
+           "lowest_vstar": min((r["vstar"] for r in runs), default=None), "frequency": None,
+           "frequency_ratio": None, "nearest_mode": None, "parasitic": None,
+           "highest_mode_samples": n * omega_ref / max(natural) if natural else None}
+    if w is not None and np.isfinite(w):
+        out.update(frequency=float(w), frequency_ratio=float(w) / omega_ref, parasitic=bool(is_parasitic(w, omega_ref)))
+        if natural:
+            out["nearest_mode"] = 1 + int(np.argmin([abs(np.log(w / m)) for m in natural]))
+    return out
 
 
 def raw_convergence_rows(data: SweepData) -> list[dict]:
@@ -28,7 +60,8 @@ def raw_convergence_rows(data: SweepData) -> list[dict]:
         row: dict[str, Any] = {"scheme": scheme, "n_per_period": n, "status": "missing", "flutter_speed_index": None,
                                "flutter_frequency": None, "relative_error": None, "reference_flutter_speed_index": ref,
                                "raw_root": None, "below_stability_limit": None, "search_runs": None,
-                               "search_wall_time_s": None, "search_cpu_time_s": None, "error": ""}
+                               "search_wall_time_s": None, "search_cpu_time_s": None, "error": "",
+                               **{f"growing_{k}": None for k in GROWING_KEYS}}
         if is_failed(rec):
             row["status"] = "failed"
             row["error"] = rec.result.get("error", "") if isinstance(rec, Record) else ""
@@ -43,6 +76,9 @@ def raw_convergence_rows(data: SweepData) -> list[dict]:
                 row["flutter_frequency"] = res["flutter_frequency"]
                 if ref:
                     row["relative_error"] = res["flutter_speed_index"] / ref - 1.0
+            elif status == "unstable":
+                row.update({f"growing_{k}": v for k, v in
+                            growing_mode(res, n, an.omega_ref, an.natural_frequencies).items()})
         if scheme in limits:
             lim = limits[scheme]
             row["below_stability_limit"] = bool(lim is None or n < lim)

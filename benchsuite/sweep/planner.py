@@ -56,6 +56,7 @@ class Analysis:
     complete: bool = False
     omega_ref: float = math.nan                       # the reference flutter frequency fixing dt = T_f / N
     vstar0: float = math.nan                          # where every flutter search starts
+    natural_frequencies: tuple = ()                   # the structure's in-vacuo frequencies (units of omega_ref), ascending
     conditions: list = field(default_factory=list)    # [(label, V*)] of the stability runs
     conv_source: str = ""                             # "exact" or "finest": where sigma_c, omega_c come from
     conv_schemes: dict = field(default_factory=dict)  # label -> schemes whose finest-N runs gave sigma_c ("finest")
@@ -153,7 +154,8 @@ class Planner:
     # -- the analysis -------------------------------------------------------------------------------
     def analyse(self, lookup: Callable[[dict], Any]) -> Analysis:
         plan = self.plan
-        an = Analysis(plan=plan, omega_ref=self.omega_ref, vstar0=self.vstar0)
+        an = Analysis(plan=plan, omega_ref=self.omega_ref, vstar0=self.vstar0,
+                      natural_frequencies=tuple(float(w) for w in self.structure.natural_frequencies()))
         tables = plan["tables"]
         needed: list[dict] = []
         seen: set[str] = set()

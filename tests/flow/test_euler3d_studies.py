@@ -99,7 +99,8 @@ def test_coalescence_pairs_the_flutter_branch_with_the_dominant_mode_above_it():
     assert [m["frequency"] for m in significant_modes(run)] == [0.34, 0.52, 0.97, 1.34]
     [c] = coalescence([run, dict(vstar=0.2, modes=modes, branch=None)])
     assert c["next"]["frequency"] == 0.97 and abs(c["gap"] - 0.63) < 1e-12
-    w = natural_frequencies(dict(generalized_stiffnesses=[4.0, 9.0], generalized_masses=[1.0, 1.0], omega_ref=2.0))
+    w = natural_frequencies(dict(kind="modal", generalized_stiffnesses=[4.0, 9.0], generalized_masses=[1.0, 1.0],
+                                 omega_ref=2.0, mu=10.0))
     assert w == [1.0, 1.5]
 
 

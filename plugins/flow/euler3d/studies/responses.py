@@ -107,9 +107,11 @@ def significant_modes(rec: dict) -> list[dict]:
 
 
 def natural_frequencies(structure: dict) -> list[float]:
-    """The modal structure's in-vacuo frequencies per unit structural time, sqrt(K_i / M_i) / omega_ref."""
-    K, M = np.asarray(structure["generalized_stiffnesses"]), np.asarray(structure["generalized_masses"])
-    return [float(w) for w in np.sqrt(K / M) / float(structure["omega_ref"])]
+    """The structure's in-vacuo frequencies per unit structural time (units of omega_ref), ascending:
+    the framework's own (:meth:`benchsuite.structure.Structure.natural_frequencies`)."""
+    from benchsuite.structure import structure_from_config
+
+    return [float(w) for w in structure_from_config("case", structure).natural_frequencies()]
 
 
 def coalescence(runs: list[dict]) -> list[dict]:
