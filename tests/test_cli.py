@@ -257,5 +257,5 @@ def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, cap
     assert manifest["status"] == "incomplete" and manifest["plan"]["schemes"] == ["hlm2", "ia-rk"]
     assert manifest["plan"]["n_per_period"] == [40, 80]
     text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
-    assert "missing" in text
+    assert "missing" in text and "the same command without `--stored-only` computes them" in text
     assert main([*base, "--stored-only", "--force"]) == ExitCode.USAGE_ERROR

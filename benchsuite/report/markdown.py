@@ -180,7 +180,9 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
     md = _header(data, command)
     if data.missing or data.corrupt:
         md += ["> **Incomplete:** " + f"{len(data.missing)} units missing, {len(data.corrupt)} corrupt "
-               "(rerun `benchsuite sweep` with the same options to complete).", ""]
+               + ("(the units its pieces have not run yet; the same command without `--stored-only` computes them)."
+                  if "--stored-only" in command else "(rerun `benchsuite sweep` with the same options to complete)."),
+               ""]
     schemes, ns = plan["schemes"], plan["n_per_period"]
     if "convergence" in plan["tables"]:
         ref = an.reference
