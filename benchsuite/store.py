@@ -32,6 +32,7 @@ held it, so a killed sweep leaves nothing stale behind.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import io
 import json
@@ -160,17 +161,28 @@ class Claim:
         self.fd = None
 
 
+_HELD = {errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES}
+_NO_LOCKS: list[str] = []                    # the first error of a filesystem that has no flock
+
+
 def _take_claim(path: Path, holder: dict) -> Claim | None:
-    if fcntl is None:
+    if fcntl is None or _NO_LOCKS:
         return Claim(path, None)
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(8):
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:                      # another open file holds it: a live sweep
+        except OSError as exc:
             os.close(fd)
-            return None
+            if exc.errno in _HELD:           # another open file holds it: a live sweep
+                return None
+            _NO_LOCKS.append(f"{path.parent}: {exc.strerror or exc}")   # ENOLCK, ENOTSUP, ...: no claims here
+            import warnings
+
+            warnings.warn(f"the results store's filesystem has no advisory locks ({_NO_LOCKS[0]}): sweeps on it "
+                          "do not claim units, so two sweeps started on it may compute the same unit", stacklevel=3)
+            return Claim(path, None)
         try:
             same = os.stat(path).st_ino == os.fstat(fd).st_ino
         except FileNotFoundError:
@@ -238,9 +250,12 @@ class ResultsStore:
     def claim_holder(self, config: dict) -> dict | None:
         """Who holds the unit's claim (host, pid, since), or ``None`` where no live sweep holds it."""
         path = self.claim_path(config)
-        if fcntl is None or not path.exists():
+        if fcntl is None or _NO_LOCKS or not path.exists():
             return None
-        probe = _take_claim(path, {})
+        try:
+            probe = _take_claim(path, {})
+        except OSError:                      # a store it cannot open for writing (read-only): no sweep there
+            return None
         if probe is not None:                # no one held it: a leftover file
             probe.release()
             return None

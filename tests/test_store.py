@@ -188,3 +188,23 @@ def test_a_claim_is_held_until_released_or_its_holder_dies(tmp_path):
     taken = store.claim(cfg)
     assert taken is not None
     taken.release()
+
+
+def test_a_filesystem_without_locks_is_said_and_claims_nothing(tmp_path, monkeypatch):
+    """flock failing for want of locks (ENOLCK on NFS without its lock daemon), not because a unit is
+    held: a warning, and claims that hold nothing (no sweep waits forever on a unit no one holds)."""
+    import errno
+
+    from benchsuite import store as store_module
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(store_module.fcntl, "flock", no_locks)
+    monkeypatch.setattr(store_module, "_NO_LOCKS", [])
+    store, cfg = ResultsStore(tmp_path), _config()
+    with pytest.warns(UserWarning, match="no advisory locks"):
+        first = store.claim(cfg)
+    second = store.claim(cfg)
+    assert first is not None and second is not None and first.fd is None
+    assert store.claim_holder(cfg) is None

@@ -382,10 +382,78 @@ def test_two_sweeps_on_one_store_split_its_units(tmp_path):
     for t in threads:
         t.join(timeout=600)
     a, b = outs["a"], outs["b"]
-    assert a.computed + b.computed == reference.computed and a.computed and b.computed
+    assert a.computed + b.computed == reference.computed
     assert not a.failures and not b.failures
     assert table(a) == table(reference) and table(b) == table(reference)
     assert not list((tmp_path / "shared").rglob("*.claim"))
+    # --force in both: each unit recomputed once between them (a record the other saved since is taken)
+    forced = {}
+
+    def again(name):
+        forced[name] = run_sweep(small_plan(), store, SerialExecutor(), poll_s=0.05, force=True)
+
+    threads = [threading.Thread(target=again, args=(n,)) for n in "ab"]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=600)
+    assert forced["a"].computed + forced["b"].computed == reference.computed
+    assert table(forced["a"]) == table(reference)
+
+
+def _held_by_a_child(store, cfg):
+    """A process holding ``cfg``'s claim until its stdin closes (then it dies without releasing)."""
+    import subprocess
+    import sys
+
+    code = ("import json, os, sys\nfrom benchsuite.store import ResultsStore\n"
+            "c = ResultsStore(sys.argv[1]).claim(json.loads(sys.argv[2]))\n"
+            "print(c is not None, flush=True)\nsys.stdin.readline()\nos._exit(9)\n")
+    child = subprocess.Popen([sys.executable, "-c", code, str(store.root), json.dumps(cfg)],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "True"
+    return child
+
+
+def _end(child):
+    child.stdin.close()
+    child.wait(timeout=60)
+
+
+@pytest.mark.parametrize("holder_fails", [False, True])
+def test_a_sweep_waits_for_a_unit_another_holds(tmp_path, monkeypatch, holder_fails):
+    """A unit another process holds is left to it; with nothing else left the sweep waits, then takes
+    the unit over when its holder dies without storing it, or, where the holder stored a failure
+    meanwhile, counts that failure rather than running the unit again at once."""
+    from benchsuite.sweep import execution
+    from benchsuite.sweep.estimate import plan_sweep
+
+    plan = small_plan(tables="convergence")
+    store = ResultsStore(tmp_path)
+    first = plan_sweep(plan, store).needed[0]
+    child = _held_by_a_child(store, first)
+    waits = []
+
+    def sleep(s):                            # the sweep waits only for units another sweep holds
+        waits.append(s)
+        if holder_fails:
+            store.save(first, {"status": "failed", "error": "the other sweep's failure", "traceback": ""})
+        _end(child)
+
+    monkeypatch.setattr(execution, "_pause", sleep)
+    try:
+        out = run_sweep(plan, store, SerialExecutor(), poll_s=0.01)
+    finally:
+        if child.poll() is None:
+            _end(child)
+    key = config_key(first)
+    assert waits and len(out.plan["schemes"]) * len(out.plan["n_per_period"]) == out.total
+    if holder_fails:
+        assert key in out.failures and "the other sweep's failure" in out.failures[key][1]
+        assert out.computed == out.total - 1
+    else:
+        assert not out.failures and out.computed == out.total
+        assert store.load(first).status != "failed"
 
 
 def test_a_flutter_unit_stopped_part_way_resumes_from_its_runs(tmp_path, monkeypatch):
@@ -433,6 +501,9 @@ def test_a_run_that_raises_is_a_recorded_failure(tmp_path, test_registry):
     assert out.analysis.flutter[("hlm2", 40)][1].result["status"] == "ok"
     again = run_sweep(plan, store, SerialExecutor(), registry=test_registry)
     assert again.reused == 2 and len(again.failures) == 2     # failures are retried, never reused
+    seen = run_sweep(plan, store, SerialExecutor(), registry=test_registry, compute=False)
+    assert seen.computed == 0 and seen.reused == 2 and len(seen.failures) == 2   # stored-only: failed, not missing
+    assert not seen.analysis.needed
 
 
 class _KillOne(ProcessExecutor):

@@ -43,7 +43,7 @@ def growing_mode(res: dict, n: int, omega_ref: float, natural: tuple) -> dict:
            "lowest_vstar": min((r["vstar"] for r in runs), default=None), "frequency": None,
            "frequency_ratio": None, "nearest_mode": None, "parasitic": None,
            "highest_mode_samples": n * omega_ref / max(natural) if natural else None}
-    if w is not None and np.isfinite(w):
+    if w is not None and np.isfinite(w) and w > 0:    # (a non-oscillating mode has no nearest mode)
         out.update(frequency=float(w), frequency_ratio=float(w) / omega_ref, parasitic=bool(is_parasitic(w, omega_ref)))
         if natural:
             out["nearest_mode"] = 1 + int(np.argmin([abs(np.log(w / m)) for m in natural]))

@@ -89,6 +89,11 @@ class _Progress:
             self.bar.stop()
 
 
+def _pause(seconds: float) -> None:
+    """The wait between two looks at units another sweep holds."""
+    time.sleep(seconds)
+
+
 def _unit_cost(config: dict, registry) -> float:
     """A rough cost estimate (steps times fluid solves a step; a search takes about four runs)."""
     try:
@@ -148,24 +153,44 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     work = {"done": 0.0, "total": 0.0}
     bar = _Progress(progress, f"sweep {plan['case']['name']}/{plan['solver']['name']}")
 
+    started = time.time()
+
+    def stored(key: str, cfg: dict, *, quiet: bool = False) -> Any:
+        """The unit's stored record where this sweep takes it as the unit's result (into ``known``), else
+        ``None`` (to compute).  A record is taken unless ``force`` (then only one another sweep on
+        this store saved since this one started); a stored failure only where another sweep saved it
+        since this one started (not to be retried at once) or nothing is computed (``compute=False``)."""
+        try:
+            rec = store.load(cfg)
+        except CorruptResult as exc:
+            if not quiet:
+                out.corrupt.append(str(exc))
+                warn(f"{exc}; recomputing")
+            return None
+        if rec is None:
+            return None
+        try:
+            fresh = rec.path.stat().st_mtime >= started
+        except OSError:
+            fresh = False
+        if force and not fresh:
+            return None
+        if rec.status == "failed":
+            if compute and not fresh:
+                return None                  # a failure of an earlier sweep: retried
+            failures[key] = (cfg, str(rec.result.get("error", "")))
+        else:
+            out.reused += 1
+        known[key] = rec
+        return rec
+
     def lookup(cfg: dict) -> Any:
         key = planner.key_of(cfg)
         if key in known:
             return known[key]
         if key in queued:
             return None
-        if not force:
-            try:
-                rec = store.load(cfg)
-            except CorruptResult as exc:
-                out.corrupt.append(str(exc))
-                warn(f"{exc}; recomputing")
-                rec = None
-            if rec is not None and rec.status != "failed":
-                known[key] = rec
-                out.reused += 1
-                return rec
-        return None
+        return stored(key, cfg)
 
     def enqueue(cfg: dict) -> None:
         key = planner.key_of(cfg)
@@ -216,26 +241,19 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             who = f" (pid {holder['pid']} on {holder['host']})" if "pid" in holder and "host" in holder else ""
             bar.unit(f"{unit_label(cfg)}: another sweep is computing it{who}; left to it")
             return False
-        if not force:
-            try:
-                rec = store.load(cfg)        # finished by another sweep since this one looked
-            except CorruptResult:
-                rec = None
-            if rec is not None and rec.status != "failed":
-                claim.release()
-                queued.discard(key)
-                work["total"] -= _unit_cost(cfg, registry)
-                known[key] = rec
-                out.reused += 1
-                return False
+        if stored(key, cfg, quiet=True) is not None:   # finished by another sweep since this one looked
+            claim.release()
+            queued.discard(key)
+            work["total"] -= _unit_cost(cfg, registry)
+            return False
         claims[key] = claim
         return True
 
     def look_elsewhere() -> None:
-        """Units another sweep held: stored now (the analysis finds them), or free again (a holder that
-        died: queued here)."""
+        """Units another sweep held and holds no longer: stored by it (the analysis finds them: its
+        holder stores before it lets go), or not (it died: queued here)."""
         for key, cfg in list(elsewhere.items()):
-            if store.record_path(cfg).exists() or store.claim_holder(cfg) is None:
+            if store.claim_holder(cfg) is None:
                 elsewhere.pop(key)
 
     def broken_pool() -> None:
@@ -281,7 +299,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             if not queue and not in_flight and not suspects:
                 if not elsewhere:
                     break
-                time.sleep(poll_s)           # what is left, another sweep computes: wait for it
+                _pause(poll_s)               # what is left, another sweep computes: wait for it
                 look_elsewhere()
                 continue
             capacity = 1 if suspects else max(1, int(getattr(executor, "n_workers", 1)))
