@@ -47,6 +47,10 @@ def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):
     assert "Produced by: `benchsuite report" in md
     for what in ("Git commit:", "Date:", "cores", "Machine:", "Stability and accuracy limits", "Table 1", "Table 2"):
         assert what in md
+    _, rec = out.analysis.flutter[("hlm2", 40)]                 # each unit's runs and wall time, from its record
+    runs = rec.result["runs"]
+    cell = f"{len(runs)} runs, {sum(r['wall_time_s'] for r in runs):,.0f} s"
+    assert any(line.startswith("| hlm2 |") and line.rstrip().endswith(f"| {cell} |") for line in md.splitlines())
     import pandas as pd
 
     conv = pd.read_csv(d / "convergence.csv")

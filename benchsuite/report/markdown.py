@@ -139,6 +139,13 @@ def _per_period_table(by: dict, schemes: list[str], ns: list[int]) -> list[str]:
             ""]
 
 
+def unit_cost_cell(row: dict) -> str:
+    """A flutter unit's runs and wall time (``4 runs, 2,345 s``), else its status."""
+    if row.get("search_runs") is None:
+        return row["status"]
+    return f"{row['search_runs']} runs, {row['search_wall_time_s']:,.0f} s"
+
+
 def growing_modes_text(rows: list[dict], an) -> list[str]:
     """Where a search found no flutter point, the mode that grows: a flutter mode or a parasitic one."""
     bad = [r for r in rows if r["status"] == "unstable" and r.get("growing_kind")]
@@ -203,6 +210,10 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                                wide(t["convergence"], schemes, ns, error_cell)]),
                ""]
         md += growing_modes_text(t["convergence"], an)
+        md += ["Each flutter unit's search: its runs and their wall time in seconds (as the runs ran: one per "
+               "worker process, beside whatever else the machine ran):", "",
+               markdown_table(["scheme"] + [f"N={n}" for n in ns], wide(t["convergence"], schemes, ns, unit_cost_cell)),
+               ""]
         own, who, how = t["self_converged"]
         if own is not None:
             if how == "estimates":
