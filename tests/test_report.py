@@ -275,28 +275,31 @@ def test_orders_are_fitted_only_where_the_error_is_asymptotic():
     assert orders_asymptotic(above, 1e-8, {"above": 4})["above"] is False
 
 
-@pytest.mark.parametrize("results, reports", [
-    ("reports/isogai-a/euler2d/units", "reports"),                       # Table 1 on euler2d
-    ("reports/pseudo-tol/bdf2/isogai-a/euler2d/units", "reports/pseudo-tol/bdf2"),
-    ("reports/pseudo-tol/bdf3/isogai-a/euler2d/units", "reports/pseudo-tol/bdf3"),
-    ("reports/pseudo-tol/0.1/isogai-a/euler2d/units", "reports/pseudo-tol/0.1"),
+@pytest.mark.parametrize("case, solver, results, reports", [
+    ("isogai-a", "euler2d", "reports/isogai-a/euler2d/units", "reports"),             # Table 1 on euler2d
+    ("isogai-a", "euler2d", "reports/pseudo-tol/bdf2/isogai-a/euler2d/units", "reports/pseudo-tol/bdf2"),
+    ("isogai-a", "euler2d", "reports/pseudo-tol/bdf3/isogai-a/euler2d/units", "reports/pseudo-tol/bdf3"),
+    ("isogai-a", "euler2d", "reports/pseudo-tol/0.1/isogai-a/euler2d/units", "reports/pseudo-tol/0.1"),
+    ("agard445.6", "euler3d", "reports/agard445.6/euler3d/units", "reports"),       # the 3D sweep, as far as it ran
 ])
-def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(results, reports, tmp_path, monkeypatch):
+def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(case, solver, results, reports, tmp_path,
+                                                                          monkeypatch):
     """Issue 20, item 6, for the sweep reports: ``benchsuite report`` on a checkout's committed units
-    rebuilds the committed flutter speeds digit for digit, computing nothing."""
+    rebuilds the committed flutter speeds (and verdicts) digit for digit, computing nothing."""
     import csv
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     _no_compute(monkeypatch)
-    assert main(["report", "--case", "isogai-a", "--solver", "euler2d", "--results", str(root / results),
-                 "--reports", str(tmp_path), "--json"]) == 0
+    rc = main(["report", "--case", case, "--solver", solver, "--results", str(root / results),
+               "--reports", str(tmp_path), "--json"])
+    assert rc == (1 if case == "agard445.6" else 0)          # the 3D sweep is incomplete: it says so
     def speeds(path):
         return {(r["scheme"], r["n_per_period"]): (r["status"], r["flutter_speed_index"])
                 for r in csv.DictReader(path.open())}
-    built = speeds(tmp_path / "isogai-a" / "euler2d" / "convergence.csv")
-    committed = speeds(root / reports / "isogai-a" / "euler2d" / "convergence.csv")
-    assert built == committed and len(built) >= 3
+    built = speeds(tmp_path / case / solver / "convergence.csv")
+    committed = speeds(root / reports / case / solver / "convergence.csv")
+    assert built == committed and sum(s != "missing" for s, _ in built.values()) >= 3
 
 
 def test_the_committed_stability_scan_rebuilds_from_its_committed_units(tmp_path, monkeypatch):
