@@ -233,18 +233,17 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
         """Claim a queued unit for this sweep; ``False`` where another sweep holds it or has stored it."""
         cfg = configs[key]
         claim = store.claim(cfg)
-        if claim is None:
+        if claim is None or stored(key, cfg, quiet=True) is not None:   # held, or stored since this sweep looked
             queued.discard(key)
             work["total"] -= _unit_cost(cfg, registry)
+        if claim is None:
             elsewhere[key] = cfg
             holder = store.claim_holder(cfg) or {}
             who = f" (pid {holder['pid']} on {holder['host']})" if "pid" in holder and "host" in holder else ""
             bar.unit(f"{unit_label(cfg)}: another sweep is computing it{who}; left to it")
             return False
-        if stored(key, cfg, quiet=True) is not None:   # finished by another sweep since this one looked
+        if key in known:                     # finished by another sweep since this one looked
             claim.release()
-            queued.discard(key)
-            work["total"] -= _unit_cost(cfg, registry)
             return False
         claims[key] = claim
         return True
