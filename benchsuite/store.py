@@ -79,6 +79,12 @@ def config_key(config: dict) -> str:
     return hashlib.sha256(canonical_json(config).encode()).hexdigest()[:KEY_DIGITS]
 
 
+def search_key(config: dict) -> str:
+    """A flutter search's configuration as each of its stored runs (kind ``flutter-run``) carries it:
+    the search's, less ``kind`` and ``vstar`` (the runs' speeds)."""
+    return canonical_json({k: v for k, v in config.items() if k not in ("kind", "vstar")})
+
+
 def json_safe(obj: Any) -> Any:
     """``obj`` with non-finite floats replaced by ``None`` and numpy scalars by Python ones."""
     if isinstance(obj, dict):
@@ -319,6 +325,24 @@ class ResultsStore:
                       path=path, _arrays_path=path.with_suffix(".npz") if arrays else None)
 
     # -- sweep manifests -------------------------------------------------------------------------------
+    def search_runs(self, case: str, solver: str) -> dict[str, list[dict]]:
+        """Every readable stored run of a flutter search under ``case``/``solver`` (kind ``flutter-run``),
+        by its search's :func:`search_key`, in order of speed: what a search that has not finished
+        (or whose record is not stored yet) has done so far."""
+        out: dict[str, list[dict]] = {}
+        folder = self.directory(case, solver) / "flutter-run"
+        for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+            try:
+                doc = json.loads(path.read_text())
+                key = search_key(doc["config"])
+            except (OSError, ValueError, TypeError, KeyError):
+                continue
+            if isinstance(doc.get("result"), dict):
+                out.setdefault(key, []).append(doc["result"])
+        for runs in out.values():
+            runs.sort(key=lambda r: r.get("vstar") or 0.0)
+        return out
+
     def manifest_path(self, case: str, solver: str) -> Path:
         return self.directory(case, solver) / "sweep.json"
 

@@ -153,6 +153,33 @@ def test_report_says_when_results_are_corrupt_or_missing(stored, tmp_path, monke
     assert "Incomplete" in (tmp_path / "rep" / CASE / "theodorsen" / "report.md").read_text()
 
 
+def test_a_search_part_way_shows_its_runs_so_far_and_its_bracket(stored, tmp_path, monkeypatch):
+    """A flutter unit not stored yet whose search has stored runs (a sweep stopped mid-search, or one
+    another process is running) is missing, with its runs so far and the bracket they make: the highest
+    decaying and the lowest growing speed, which hold the root the finished search found."""
+    import shutil
+
+    root, out = stored
+    copy = tmp_path / "results"
+    shutil.copytree(root / "results", copy)
+    cfg, rec = out.analysis.flutter[("hlm2", 40)]
+    runs = rec.result["runs"]
+    (copy / rec.path.relative_to(root / "results")).unlink()          # the unit goes; its runs stay
+    _no_compute(monkeypatch)
+    data = report.load(copy, CASE, "theodorsen")
+    assert len(data.partial[("hlm2", 40)]) == len(runs) >= 3 and ("ealm4", 40) not in data.partial
+    row = next(r for r in report.convergence_rows(data) if r["scheme"] == "hlm2" and r["n_per_period"] == 40)
+    lo = max(r["vstar"] for r in runs if r["growth_rate"] < 0)
+    hi = min(r["vstar"] for r in runs if r["growth_rate"] > 0 and r["vstar"] > lo)
+    assert row["status"] == "missing" and row["search_runs"] == len(runs)
+    assert (row["bracket_low"], row["bracket_high"]) == (lo, hi) and lo < rec.result["flutter_speed_index"] < hi
+    assert row["search_wall_time_s"] == pytest.approx(sum(r["wall_time_s"] for r in runs))
+    report.write_reports(data, tmp_path / "rep")
+    md = (tmp_path / "rep" / CASE / "theodorsen" / "report.md").read_text()
+    assert f"missing ({len(runs)} runs stored)" in md and f"root in [{lo:.6g}, {hi:.6g}]" in md
+    assert "1 of them flutter searches part way" in md
+
+
 def test_report_without_a_sweep_is_a_usage_error(tmp_path, capsys):
     assert main(["report", "--case", CASE, "--results", str(tmp_path / "none")]) == 2
     assert "run `benchsuite sweep" in capsys.readouterr().err

@@ -105,7 +105,7 @@ def cmd_sweep(args) -> int:
         raise
     executor.shutdown()
     write_manifest(store, outcome, command)
-    data = report.collect(outcome.analysis)
+    data = report.collect(outcome.analysis, store=store)
     files = [] if args.no_report else report.write_reports(data, reports, command=command)
     summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "
                f"{len(outcome.failures)} failed, in {outcome.wall_time_s:.1f} s on {outcome.executor}")

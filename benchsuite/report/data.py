@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from benchsuite.api import BenchsuiteError
-from benchsuite.store import CorruptResult, Record, ResultsStore
+from benchsuite.store import CorruptResult, Record, ResultsStore, search_key
 from benchsuite.sweep import Analysis, Planner, is_failed, unit_label
 
 
@@ -18,15 +18,26 @@ class SweepData:
     analysis: Analysis
     corrupt: list = field(default_factory=list)
     missing: list = field(default_factory=list)
+    #: (scheme, N) -> the stored runs of a flutter search whose unit is missing (a search part way)
+    partial: dict = field(default_factory=dict)
 
     @property
     def plan(self) -> dict:
         return self.analysis.plan
 
 
-def collect(analysis: Analysis, corrupt: list | None = None) -> SweepData:
+def collect(analysis: Analysis, corrupt: list | None = None, store: ResultsStore | None = None) -> SweepData:
+    """The report's data of ``analysis``; with ``store``, the runs its missing flutter searches have
+    stored so far (``partial``), so a report says how far a search that has not finished got."""
     data = SweepData(analysis, list(corrupt or []))
     data.missing = [unit_label(c) for c in analysis.needed]
+    if store is not None:
+        searches = [c for c in analysis.needed if c["kind"] == "flutter"]
+        runs = store.search_runs(analysis.plan["case"]["name"], analysis.plan["solver"]["name"]) if searches else {}
+        for cfg in searches:
+            found = runs.get(search_key(cfg))
+            if found:
+                data.partial[(cfg["scheme"], cfg["n_per_period"])] = found
     return data
 
 
@@ -50,7 +61,7 @@ def load(results: str | Path, case: str, solver: str, registry=None) -> SweepDat
             corrupt.append(str(exc))
             return None
 
-    return collect(planner.analyse(lookup), corrupt)
+    return collect(planner.analyse(lookup), corrupt, store)
 
 
 def ok_record(rec: Any) -> Record | None:

@@ -143,7 +143,16 @@ def unit_cost_cell(row: dict) -> str:
     """A flutter unit's runs and wall time (``4 runs, 2,345 s``), else its status."""
     if row.get("search_runs") is None:
         return row["status"]
-    return f"{row['search_runs']} runs, {row['search_wall_time_s']:,.0f} s"
+    runs = f"{row['search_runs']} run" + ("s" if row["search_runs"] != 1 else "")
+    text = f"{runs}, {row['search_wall_time_s']:,.0f} s"
+    if row["status"] == "missing":              # a search part way: how far it got
+        text = f"{runs} so far, {row['search_wall_time_s']:,.0f} s"
+        lo, hi = row.get("bracket_low"), row.get("bracket_high")
+        if lo is not None and hi is not None:
+            text += f"; root in [{lo:.6g}, {hi:.6g}]"
+        elif lo is not None or hi is not None:
+            text += "; decays up to V\\* = " + f"{lo:.6g}" if lo is not None else "; grows from V\\* = " + f"{hi:.6g}"
+    return text
 
 
 def growing_modes_text(rows: list[dict], an) -> list[str]:
@@ -186,7 +195,10 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
     files: list[Path] = []
     md = _header(data, command)
     if data.missing or data.corrupt:
-        md += ["> **Incomplete:** " + f"{len(data.missing)} units missing, {len(data.corrupt)} corrupt "
+        part = (f" ({len(data.partial)} of them flutter searches part way, {sum(map(len, data.partial.values()))} "
+                "runs stored: each one's runs so far and bracket in the table of the searches' runs)"
+                if data.partial else "")
+        md += ["> **Incomplete:** " + f"{len(data.missing)} units missing{part}, {len(data.corrupt)} corrupt "
                + ("(the units its pieces have not run yet; the same command without `--stored-only` computes them)."
                   if "--stored-only" in command else "(rerun `benchsuite sweep` with the same options to complete)."),
                ""]

@@ -50,6 +50,21 @@ def growing_mode(res: dict, n: int, omega_ref: float, natural: tuple) -> dict:
     return out
 
 
+def search_bracket(runs: list[dict]) -> dict:
+    """Of a search's runs so far, ``bracket_low``: the highest V* whose response decays, and
+    ``bracket_high``: the lowest above it whose response grows (or diverged); ``None`` where there is none."""
+    def grows(r: dict) -> bool | None:
+        if r.get("status") == "diverged":
+            return True
+        g = r.get("growth_rate")
+        return None if g is None or not np.isfinite(g) else g > 0
+
+    decays = [r["vstar"] for r in runs if grows(r) is False]
+    low = max(decays, default=None)
+    above = [r["vstar"] for r in runs if grows(r) and (low is None or r["vstar"] > low)]
+    return {"bracket_low": low, "bracket_high": min(above, default=None)}
+
+
 def raw_convergence_rows(data: SweepData) -> list[dict]:
     """One row per scheme and N: status, flutter speed index, frequency, error against the reference."""
     an = data.analysis
@@ -61,6 +76,7 @@ def raw_convergence_rows(data: SweepData) -> list[dict]:
                                "flutter_frequency": None, "relative_error": None, "reference_flutter_speed_index": ref,
                                "raw_root": None, "below_stability_limit": None, "search_runs": None,
                                "search_wall_time_s": None, "search_cpu_time_s": None, "error": "",
+                               "bracket_low": None, "bracket_high": None,
                                **{f"growing_{k}": None for k in GROWING_KEYS}}
         if is_failed(rec):
             row["status"] = "failed"
@@ -79,6 +95,10 @@ def raw_convergence_rows(data: SweepData) -> list[dict]:
             elif status == "unstable":
                 row.update({f"growing_{k}": v for k, v in
                             growing_mode(res, n, an.omega_ref, an.natural_frequencies).items()})
+        elif (scheme, n) in data.partial:          # a search part way: its runs so far and its bracket
+            runs = data.partial[(scheme, n)]
+            row.update(search_runs=len(runs), search_wall_time_s=sum(r.get("wall_time_s") or 0.0 for r in runs),
+                       search_cpu_time_s=sum(r.get("cpu_time_s") or 0.0 for r in runs), **search_bracket(runs))
         if scheme in limits:
             lim = limits[scheme]
             row["below_stability_limit"] = bool(lim is None or n < lim)

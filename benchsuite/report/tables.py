@@ -64,6 +64,8 @@ def fmt(x: Any, spec: str = ".4g") -> str:
 
 def convergence_cell(row: dict) -> str:
     """A convergence row's V*_f (``†`` below the stability limit), else its status."""
+    if row["status"] == "missing" and row.get("search_runs"):
+        return f"missing ({row['search_runs']} run{'s' if row['search_runs'] != 1 else ''} stored)"
     if row["status"] != "ok":
         return row["status"]
     return f"{row['flutter_speed_index']:#.6g}" + ("†" if row["below_stability_limit"] else "")

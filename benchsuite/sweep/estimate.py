@@ -27,7 +27,7 @@ import math
 import statistics
 from dataclasses import dataclass, field
 
-from benchsuite.store import CorruptResult, ResultsStore
+from benchsuite.store import CorruptResult, ResultsStore, search_key
 from benchsuite.sweep.planner import Planner
 
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
@@ -85,11 +85,6 @@ def _whole_run_solves(cfg: dict, registry) -> float:
     return cfg["n_per_period"] * cfg["periods"] * _solves_per_step(cfg["scheme"], registry)
 
 
-def _search_key(cfg: dict) -> str:
-    """A flutter unit's configuration as its search's stored runs carry it (less ``kind`` and ``vstar``)."""
-    return json.dumps({k: v for k, v in cfg.items() if k not in ("kind", "vstar")}, sort_keys=True)
-
-
 @dataclass
 class StoredCosts:
     """What a store's records of one case, solver and settings say a sweep's units cost."""
@@ -138,7 +133,7 @@ def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) ->
         else:
             solves = res.get("fluid_solves", 0)
         if kind == "flutter-run" and solves:
-            key = _search_key(cfg)
+            key = search_key(cfg)
             out.done[key] = out.done.get(key, 0.0) + float(solves)
         if t and solves and "n_per_period" in cfg:
             # a search's own runs where they are stored (a worker without the store's disk keeps none)
@@ -158,7 +153,7 @@ def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, regist
     whole = _whole_run_solves(cfg, registry)
     if cfg["kind"] != "flutter":
         return whole * sec
-    left = max(costs.runs_per_search - costs.done.get(_search_key(cfg), 0.0) / whole, 1.0)
+    left = max(costs.runs_per_search - costs.done.get(search_key(cfg), 0.0) / whole, 1.0)
     return left * whole * sec
 
 
