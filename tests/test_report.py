@@ -49,7 +49,8 @@ def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):
         assert what in md
     _, rec = out.analysis.flutter[("hlm2", 40)]                 # each unit's runs and wall time, from its record
     runs = rec.result["runs"]
-    cell = f"{len(runs)} runs, {sum(r['wall_time_s'] for r in runs):,.0f} s"
+    wall, cpu = sum(r["wall_time_s"] for r in runs), sum(r["cpu_time_s"] for r in runs)
+    cell = f"{len(runs)} runs, {wall:,.0f} s (CPU/wall {cpu / wall:.2f})"
     assert any(line.startswith("| hlm2 |") and line.rstrip().endswith(f"| {cell} |") for line in md.splitlines())
     import pandas as pd
 
@@ -390,6 +391,35 @@ def test_cost_per_flutter_period_counts_solves_pseudo_iterations_and_cpu(stored,
     r = rows[("hlm2", 20)]
     assert line.split("|")[2].strip() == (f"{r['fluid_solves_per_period']:.0f} / {r['pseudo_iterations_per_period']:.0f} / "
                                           f"{r['cpu_time_per_period_s']:.3g}")
+
+
+def test_a_search_whose_every_run_diverged_is_timed_from_its_diverged_runs(stored, tmp_path):
+    """Where no run of a search stayed bounded (a scheme unstable at every speed), the cost table times
+    its diverged runs up to where each stopped and marks the cells ``‡``, not a blank; figures by hand."""
+    import copy
+    import dataclasses
+
+    from benchsuite.report.rows import cost_rows
+
+    root, out = stored
+    an = out.analysis
+    cfg, rec = an.flutter[("hlm2", 40)]
+    result = copy.deepcopy(rec.result)
+    for k, run in enumerate(result["runs"]):
+        run["status"], run["steps"], run["wall_time_s"] = "diverged", 10 * (k + 1), 0.5 * (k + 1) ** 2
+    flutter = {**an.flutter, ("hlm2", 40): (cfg, dataclasses.replace(rec, result=result))}
+    data = report.collect(dataclasses.replace(an, flutter=flutter))
+    rows = {(r["scheme"], r["n_per_period"]): r for r in cost_rows(data)}
+    r = rows[("hlm2", 40)]
+    per_step = sorted(0.05 * (k + 1) for k in range(len(result["runs"])))       # 0.5 (k+1)^2 / (10 (k+1))
+    mid = len(per_step) // 2
+    med = per_step[mid] if len(per_step) % 2 else 0.5 * (per_step[mid - 1] + per_step[mid])
+    assert r["timed_from"] == "diverged" and r["wall_time_20_periods_s"] == pytest.approx(med * 20 * 40)
+    assert rows[("hlm2", 20)]["timed_from"] == "bounded"
+    report.write_reports(data, tmp_path)
+    md = (tmp_path / CASE / "theodorsen" / "report.md").read_text()
+    line = next(x for x in md.splitlines() if x.startswith("| hlm2 | adams |"))
+    assert line.split("|")[5].strip() == f"{med * 800:.3g}‡" and "‡" not in line.split("|")[4]
 
 
 def test_the_report_says_at_which_frequency_an_unstable_scheme_grows():

@@ -130,13 +130,20 @@ def _per_period_table(by: dict, schemes: list[str], ns: list[int]) -> list[str]:
         parts = [fmt(r["fluid_solves_per_period"], ".0f")]
         if pseudo:
             parts.append(fmt(r["pseudo_iterations_per_period"], ".0f"))
-        return " / ".join(parts + [fmt(r["cpu_time_per_period_s"], ".3g")])
+        return " / ".join(parts + [fmt(r["cpu_time_per_period_s"], ".3g")]) + ("‡" if r.get("timed_from") == "diverged" else "")
 
     what = "fluid solves / pseudo-iterations / CPU s" if pseudo else "fluid solves / CPU s"
-    return [f"Per flutter period ({what}; medians a step over the search's bounded runs, times N, without the "
+    return [f"Per flutter period ({what}; medians a step over the search's bounded runs (‡: its diverged ones), times N, without the "
             "start-up's solves):", "",
             markdown_table(["scheme"] + [f"N={n}" for n in ns], [[s] + [cell(by.get((s, n))) for n in ns] for s in schemes]),
             ""]
+
+
+def _timed(row: dict | None, key: str) -> str:
+    """A cost row's time ``key`` (``‡`` where it comes from diverged runs, every run of the search diverging)."""
+    if row is None:
+        return ""
+    return fmt(row[key], ".3g") + ("‡" if row[key] is not None and row.get("timed_from") == "diverged" else "")
 
 
 def unit_cost_cell(row: dict) -> str:
@@ -144,9 +151,10 @@ def unit_cost_cell(row: dict) -> str:
     if row.get("search_runs") is None:
         return row["status"]
     runs = f"{row['search_runs']} run" + ("s" if row["search_runs"] != 1 else "")
-    text = f"{runs}, {row['search_wall_time_s']:,.0f} s"
+    wall, cpu = row["search_wall_time_s"], row.get("search_cpu_time_s")
+    text = f"{runs}, {wall:,.0f} s" + (f" (CPU/wall {cpu / wall:.2f})" if cpu and wall else "")
     if row["status"] == "missing":              # a search part way: how far it got
-        text = f"{runs} so far, {row['search_wall_time_s']:,.0f} s"
+        text = text.replace(f"{runs}, ", f"{runs} so far, ", 1)
         lo, hi = row.get("bracket_low"), row.get("bracket_high")
         if lo is not None and hi is not None:
             text += f"; root in [{lo:.6g}, {hi:.6g}]"
@@ -223,7 +231,8 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                ""]
         md += growing_modes_text(t["convergence"], an)
         md += ["Each flutter unit's search: its runs and their wall time in seconds (as the runs ran: one per "
-               "worker process, beside whatever else the machine ran):", "",
+               "worker process, beside whatever else the machine ran), and their CPU time over wall time (about 1 "
+               "for a run on one thread, up to the thread count where more ran it):", "",
                markdown_table(["scheme"] + [f"N={n}" for n in ns], wide(t["convergence"], schemes, ns, unit_cost_cell)),
                ""]
         own, who, how = t["self_converged"]
@@ -287,7 +296,7 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
             fluid = [by[(s, n)]["fluid_time_per_solve_us"] for n in ns if (s, n) in by
                      and by[(s, n)]["fluid_time_per_solve_us"] is not None]
             body.append([s, (first or {}).get("family") or "—", fmt((first or {}).get("fluid_solves_per_step"), "")]
-                        + [fmt(by[(s, n)]["wall_time_20_periods_s"], ".3g") if (s, n) in by else "" for n in ns]
+                        + [_timed(by.get((s, n)), "wall_time_20_periods_s") for n in ns]
                         + [fmt(float(np.median(per_solve)) if per_solve else None, ".3g"),
                            fmt(float(np.median(fluid)) if fluid else None, ".3g")])
         groups: dict[Any, list[dict]] = {}
@@ -302,13 +311,14 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                 vals = [r["wall_time_20_periods_s"] for r in groups[k] if r["n_per_period"] == n and r["wall_time_20_periods_s"]]
                 cells.append(fmt(float(np.mean(vals)) if vals else None, ".3g"))
             gbody.append([f"{k} ({', '.join(members)})"] + cells)
-        cpu_body = [[s] + [fmt(by[(s, n)]["cpu_time_20_periods_s"], ".3g") if (s, n) in by else "" for n in ns]
-                    for s in schemes]
+        cpu_body = [[s] + [_timed(by.get((s, n)), "cpu_time_20_periods_s") for n in ns] for s in schemes]
         md += ["## Cost (the paper's Table 2)", "",
                f"Wall time of {REPORT_PERIODS:g} flutter periods in seconds (median time a step over the flutter search's "
-               f"runs that stayed bounded, times {REPORT_PERIODS:g} N), fluid solves a step, and time per fluid solve: "
+               f"runs that stayed bounded, times {REPORT_PERIODS:g} N; ‡: every run of the search diverged, timed up to "
+               "where each stopped), fluid solves a step, and time per fluid solve: "
                "the coupled step's wall time over its fluid solves, and the flow solver's own share. Runs ran one per "
-               "worker process, single-threaded; wall times on a shared machine are noisy (CPU times are in cost.csv).", "",
+               "worker process on the threads its flow solver was given (each unit's CPU time over wall time, in the "
+               "searches' table above, shows how many it used); wall times on a shared machine are noisy.", "",
                markdown_table(["scheme", "family", "fluid solves/step"] + [f"N={n}" for n in ns]
                               + ["µs per fluid solve", "flow's µs per solve"], body), "",
                "Grouped by fluid solves a step, as in the paper (mean over the group's schemes):", "",

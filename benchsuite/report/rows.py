@@ -163,7 +163,8 @@ def cost_rows(data: SweepData) -> list[dict]:
     """Per scheme and N: wall and CPU time of 20 flutter periods, fluid solves a step, time per fluid solve,
     and per flutter period the fluid solves, the flow solver's pseudo-iterations and the CPU seconds.
 
-    Times are medians over the flutter search's runs that did not diverge, per step, times ``20 N``
+    Times are medians over the flutter search's runs that did not diverge (where every run diverged, over
+    those, up to where each stopped: ``timed_from`` says which), per step, times ``20 N``
     steps; time per fluid solve is the coupled wall time of a run over its fluid solves, and the flow
     solver's own share (``fluid_time_per_solve_us``).  Per flutter period: the same medians per step
     times ``N`` (fluid solves without the start-up's; pseudo-iterations ``None`` for a flow solver that
@@ -176,12 +177,15 @@ def cost_rows(data: SweepData) -> list[dict]:
                                "wall_time_20_periods_s": None, "cpu_time_20_periods_s": None,
                                "time_per_fluid_solve_us": None, "fluid_time_per_solve_us": None,
                                "measured_fluid_solves_per_step": None, "fluid_solves_per_period": None,
-                               "pseudo_iterations_per_period": None, "cpu_time_per_period_s": None, "runs_timed": 0}
+                               "pseudo_iterations_per_period": None, "cpu_time_per_period_s": None, "runs_timed": 0,
+                               "timed_from": None}
         if r is not None:
             info = r.result.get("scheme_info", {})
             row["family"] = info.get("family")
             row["fluid_solves_per_step"] = info.get("fluid_solves_per_step")
-            ok = [x for x in r.result["runs"] if x["status"] == "ok" and x["steps"] > 0 and x["fluid_solves"] > 0]
+            timed = [x for x in r.result["runs"] if x["steps"] > 0 and x["fluid_solves"] > 0]
+            ok = [x for x in timed if x["status"] == "ok"] or timed     # every run diverged: time those
+            row["timed_from"] = None if not ok else ("bounded" if ok[0]["status"] == "ok" else "diverged")
             if ok:
                 steps = REPORT_PERIODS * n
                 row["wall_time_20_periods_s"] = float(np.median([x["wall_time_s"] / x["steps"] for x in ok])) * steps
