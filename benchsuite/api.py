@@ -253,6 +253,16 @@ class FlowSolver(ABC):
     def describe(self) -> str:
         return self.description
 
+    @classmethod
+    def planned_threads(cls, budget: int) -> int:
+        """The threads a run of this solver uses in a worker that may use ``budget`` cores: 1 for a
+        solver that runs on the calling thread (a sweep's estimate compares stored runs on as many)."""
+        return 1
+
+    def threads(self) -> int:
+        """The threads this solver's runs use in this process (kept with each run's timings)."""
+        return 1
+
     def step_seconds(self) -> float | None:
         """Seconds one fluid solve (a physical step of a scheme that solves the flow once a step) takes
         with these settings, where the solver knows (a figure measured on its development machine, for

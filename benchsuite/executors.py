@@ -81,11 +81,26 @@ def limit_blas_threads(n: int = 1) -> int:
     return count
 
 
-def _worker_init(parent: tuple[int, str] | None = None) -> None:
-    """A pool worker's set-up: single-threaded BLAS, and a watcher that ends the worker once the
+#: The environment variable that tells a flow solver with threads of its own how many a worker may use
+#: (its share of the machine's cores); a solver's own variable, where set, comes first.
+THREADS_ENV = "BENCHSUITE_THREADS"
+
+
+def worker_threads(workers: int) -> int:
+    """The cores each of ``workers`` local workers may give a flow solver's own threads: the machine's
+    cores shared out, at least one (two workers each running a solver on every core would run twice
+    as many threads as there are cores)."""
+    return max(1, (os.cpu_count() or 1) // max(1, int(workers)))
+
+
+def _worker_init(parent: tuple[int, str] | None = None, threads: int | None = None) -> None:
+    """A pool worker's set-up: single-threaded BLAS, its share of the cores for a flow solver's threads
+    (``THREADS_ENV``, unless the user set it), and a watcher that ends the worker once the
     process that made the pool is gone (a killed sweep must not leave workers computing; with the
     ``forkserver`` method a worker's parent is the fork server, so ``PR_SET_PDEATHSIG`` would not do)."""
     limit_blas_threads(1)
+    if threads is not None:
+        os.environ.setdefault(THREADS_ENV, str(int(threads)))
     if parent is not None:
         import threading
 
@@ -155,7 +170,7 @@ class ProcessExecutor(cf.Executor):
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         me = os.getpid()
         return cf.ProcessPoolExecutor(max_workers=self.n_workers, mp_context=self._ctx, initializer=_worker_init,
-                                      initargs=((me, _start_time(me)),))
+                                      initargs=((me, _start_time(me)), worker_threads(self.n_workers)))
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
         return self._pool.submit(fn, *args, **kwargs)
@@ -190,6 +205,7 @@ class DaskExecutor(cf.Executor):
             logging.getLogger(name).setLevel(logging.ERROR)
         self.scheduler = scheduler
         self._cluster = None
+        self._threads = None                 # a remote cluster's machines and workers are not known here
         if scheduler:
             try:
                 self._client = Client(scheduler, timeout=timeout)
@@ -200,13 +216,14 @@ class DaskExecutor(cf.Executor):
             self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes,
                                          dashboard_address=None)
             self._client = Client(self._cluster)
+            self._threads = worker_threads(n)
         info = self._client.scheduler_info()
         workers = info.get("workers", {})
         self.n_workers = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()) or 1)
         self._executor = self._client.get_executor(pure=False)
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
-        return self._executor.submit(_dask_task, fn, *args, **kwargs)
+        return self._executor.submit(_dask_task, self._threads, fn, *args, **kwargs)
 
     def restart(self) -> None:
         pass
@@ -223,8 +240,8 @@ class DaskExecutor(cf.Executor):
         return f"dask ({self.n_workers} worker threads on {where})"
 
 
-def _dask_task(fn: Callable, *args: Any, **kwargs: Any) -> Any:
-    _worker_init()
+def _dask_task(threads: int | None, fn: Callable, /, *args: Any, **kwargs: Any) -> Any:
+    _worker_init(threads=threads)
     return fn(*args, **kwargs)
 
 

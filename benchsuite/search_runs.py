@@ -24,7 +24,7 @@ def _identify(resp) -> tuple[float, float]:
 
 #: The keys of :func:`run_summary`: what a search's ``runs`` hold of each run.
 RUN_KEYS = ("vstar", "status", "reason", "growth_rate", "frequency", "steps", "fluid_solves", "startup_fluid_solves",
-            "pseudo_iterations", "wall_time_s", "cpu_time_s", "fluid_wall_time_s")
+            "pseudo_iterations", "wall_time_s", "cpu_time_s", "fluid_wall_time_s", "threads")
 
 
 def run_summary(resp, cpu: float) -> dict:
@@ -33,7 +33,7 @@ def run_summary(resp, cpu: float) -> dict:
     return {"vstar": resp.vstar, "status": resp.status, "reason": resp.reason, "growth_rate": g, "frequency": w,
             "steps": len(resp.t) - 1, "fluid_solves": resp.fluid_solves, "startup_fluid_solves": resp.startup_fluid_solves,
             "pseudo_iterations": resp.pseudo_iterations, "wall_time_s": resp.wall_time_s, "cpu_time_s": cpu,
-            "fluid_wall_time_s": resp.fluid_wall_time_s}
+            "fluid_wall_time_s": resp.fluid_wall_time_s, "threads": getattr(resp, "threads", 1)}
 
 
 @dataclass
@@ -54,6 +54,7 @@ class FlutterRun:
     wall_time_s: float = 0.0
     cpu_time_s: float = 0.0
     fluid_wall_time_s: float = 0.0
+    threads: int = 1
 
     @classmethod
     def from_dict(cls, d: dict) -> "FlutterRun":

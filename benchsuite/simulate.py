@@ -133,6 +133,7 @@ class Response:
     pseudo_iterations: int = 0
     wall_time_s: float = 0.0
     fluid_wall_time_s: float = 0.0
+    threads: int = 1             # the flow solver's threads (FlowSolver.threads)
     dof_names: tuple = ()
     extra: dict = field(default_factory=dict)
     #: the identification's channel weights (:func:`benchsuite.analysis.growth_rate`): for a modal
@@ -173,7 +174,7 @@ class Response:
             "status": self.status, "reason": self.reason, "steps": len(self.t) - 1,
             "fluid_solves": self.fluid_solves, "startup_fluid_solves": self.startup_fluid_solves,
             "pseudo_iterations": self.pseudo_iterations, "wall_time_s": self.wall_time_s,
-            "fluid_wall_time_s": self.fluid_wall_time_s,
+            "fluid_wall_time_s": self.fluid_wall_time_s, "threads": self.threads,
         }
 
 
@@ -283,7 +284,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         dt=dt, periods=periods, t=t[sl], q=E[sl, :n], qdot=E[sl, n:], F=F[sl], status=status, reason=reason,
         fluid_solves=c1[0] - c0[0], startup_fluid_solves=sch.startup_fluid_solves,
         pseudo_iterations=c1[1] - c0[1], wall_time_s=wall, fluid_wall_time_s=c1[2] - c0[2],
-        dof_names=structure.dof_names, channel_weights=channel_weights(structure),
+        threads=int(flow.threads()), dof_names=structure.dof_names, channel_weights=channel_weights(structure),
     )
 
 

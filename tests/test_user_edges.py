@@ -3,6 +3,7 @@ exit code and its one line, no traceback, no process left behind."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import statistics
@@ -229,7 +230,8 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     the whole runs it lacks, at least one.  The figures here by hand."""
     from benchsuite.plugins import default_registry
     from benchsuite.store import ResultsStore
-    from benchsuite.sweep.estimate import StoredCosts, _search_key, _unit_seconds, stored_costs
+    from benchsuite.store import search_key
+    from benchsuite.sweep.estimate import StoredCosts, _unit_seconds, stored_costs
 
     store = ResultsStore(tmp_path)
     _record(store, 25, vstar=0.30, wall_time_s=750.0, fluid_solves=250)       # 3.0 s a solve
@@ -239,7 +241,7 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     _record(store, 100, scheme="hlm4", kind="flutter", **fast)                # a root in 5 runs
     _record(store, 25, scheme="ealm2", kind="flutter", flutter_speed_index=None, runs=[{}] * 10)  # unstable
     c = stored_costs(store, "c", "s", {})
-    assert c.per_solve == {25: 2.5, 100: 1.0} and c.runs_per_search == 5.0
+    assert c.per_solve == {1: {25: 2.5, 100: 1.0}} and c.runs_per_search == 5.0
     assert c.seconds_a_solve(50) == pytest.approx(2.5 + 0.5 * (1.0 - 2.5))   # halfway in log N
     assert (c.seconds_a_solve(10), c.seconds_a_solve(400)) == (2.5, 1.0)
     reg = default_registry()
@@ -250,9 +252,71 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     assert _unit_seconds(hlm2_25, c, None, reg) == pytest.approx((5 - 376 / 250) * 250 * 3.0)
     other = dict(hlm2_25, scheme="hlm4")                                        # nothing stored: 5 runs
     assert _unit_seconds(other, c, None, reg) == pytest.approx(5 * 250 * 3.0)
-    done = StoredCosts(per_solve={25: 2.0}, runs_per_search=2.0,
-                       done={_search_key(other): 2000.0})                       # 8 runs' worth already
+    done = StoredCosts(per_solve={1: {25: 2.0}}, runs_per_search=2.0,
+                       done={search_key(other): 2000.0})                       # 8 runs' worth already
     assert _unit_seconds(other, done, None, reg) == pytest.approx(1 * 250 * 2.0)
+
+
+def test_the_plan_times_a_sweep_from_runs_on_as_many_threads_as_its_workers_give(tmp_path):
+    """A flow solver with threads of its own (Taichi's) runs on its worker's share of the cores: the
+    plan takes the stored runs on as many threads (their ``threads``, or for older runs CPU over wall
+    time), else the nearest count's scaled by the assumed gain of a thread.  Figures by hand."""
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep.estimate import THREAD_GAIN, run_threads, stored_costs
+
+    store = ResultsStore(tmp_path)
+    _record(store, 50, vstar=0.30, wall_time_s=1000.0, cpu_time_s=990.0, fluid_solves=500)    # 1 thread, 2.0 s
+    _record(store, 50, vstar=0.31, wall_time_s=400.0, cpu_time_s=740.0, fluid_solves=500)     # 2 (1.85), 0.8 s
+    _record(store, 50, vstar=0.32, wall_time_s=300.0, threads=4, cpu_time_s=300.0, fluid_solves=500)  # says 4
+    assert [run_threads(r) for r in ({"cpu_time_s": 0.7, "wall_time_s": 1.0}, {"threads": 3}, {})] == [1, 3, 1]
+    c = stored_costs(store, "c", "s", {})
+    assert c.per_solve == {1: {50: 2.0}, 2: {50: 0.8}, 4: {50: 0.6}}
+    assert (c.seconds_a_solve(50, 1), c.seconds_a_solve(50, 2)) == (2.0, 0.8)
+    assert c.seconds_a_solve(50, 3) == pytest.approx(0.8 * (1 + THREAD_GAIN) / (1 + 2 * THREAD_GAIN))
+    assert c.seconds_a_solve(50, 8) == pytest.approx(0.6 * (1 + 3 * THREAD_GAIN) / (1 + 7 * THREAD_GAIN))
+    # one thread at N = 25 and 100 too: two threads at 100 is one thread's figure there times the
+    # two counts' ratio at the N they share (0.8 / 2.0 at 50), not two threads' 50 carried over
+    _record(store, 25, vstar=0.33, wall_time_s=1500.0, cpu_time_s=1400.0, fluid_solves=500)  # 3.0 s
+    _record(store, 100, vstar=0.34, wall_time_s=500.0, cpu_time_s=480.0, fluid_solves=500)   # 1.0 s
+    c = stored_costs(store, "c", "s", {})
+    assert c.seconds_a_solve(100, 2) == pytest.approx(1.0 * 0.8 / 2.0)
+    assert c.seconds_a_solve(35, 2) == pytest.approx((3.0 + (2.0 - 3.0) * math.log(35 / 25) / math.log(2)) * 0.4)
+
+
+def test_a_run_keeps_the_threads_its_flow_solver_ran_on():
+    """Each run's summary says on how many threads its flow solver ran (the estimate compares like with
+    like): the linear model on the calling thread, a solver saying two, two."""
+    from benchsuite.search_runs import run_summary
+    from benchsuite.simulate import make_solver, resolve_case, simulate
+
+    case = resolve_case("typical-section")
+    flow = make_solver(case, "theodorsen", {})
+    r = simulate(case, flow, "hlm2", vstar=case.vstar, n_per_period=20, periods=1)
+    assert r.threads == 1 and run_summary(r, 0.0)["threads"] == 1 and r.summary()["threads"] == 1
+    flow.threads = lambda: 2
+    assert simulate(case, flow, "hlm2", vstar=case.vstar, n_per_period=20, periods=1).threads == 2
+
+
+def test_a_worker_gives_a_threaded_flow_solver_its_share_of_the_cores(monkeypatch):
+    """Two local workers on two cores each give Taichi one thread (not two each: four threads on two
+    cores); a user's own setting comes first."""
+    import os
+
+    from benchsuite import executors
+    from benchsuite_plugins.flow.fv.taichi_setup import planned_threads
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert (executors.worker_threads(1), executors.worker_threads(2), executors.worker_threads(3)) == (2, 1, 1)
+    for name in ("BENCHSUITE_TAICHI_THREADS", executors.THREADS_ENV):
+        monkeypatch.setenv(name, "0")                         # recorded, so the test leaves them as they were
+        monkeypatch.delenv(name)
+    assert planned_threads(2) == 2
+    executors._worker_init(threads=1)
+    assert os.environ[executors.THREADS_ENV] == "1" and planned_threads(2) == 1
+    monkeypatch.setenv("BENCHSUITE_TAICHI_THREADS", "2")
+    assert planned_threads(2) == 2
+    executors._worker_init(threads=5)                          # set already: left as it is
+    assert os.environ[executors.THREADS_ENV] == "1"
 
 
 def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():

@@ -76,8 +76,8 @@ def cmd_sweep(args) -> int:
     store = ResultsStore(results)
     command = command_line(canonical_command("sweep", args))
     err = console(stderr=True)
-    planned = plan_sweep(plan, store, force=args.force)
     workers = int(args.workers or (1 if kind == "serial" else os.cpu_count() or 1))
+    planned = plan_sweep(plan, store, force=args.force, workers=None if kind == "dask" and args.scheduler else workers)
     if args.dry_run:                         # no executor is started for a plan
         if args.json:
             print(json.dumps({"plan": {"needed": len(planned.needed), "stored": planned.stored,

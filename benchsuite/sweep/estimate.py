@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import statistics
 from dataclasses import dataclass, field
 
+from benchsuite.executors import worker_threads
 from benchsuite.store import CorruptResult, ResultsStore, search_key
 from benchsuite.sweep.planner import Planner
 
@@ -85,34 +87,82 @@ def _whole_run_solves(cfg: dict, registry) -> float:
     return cfg["n_per_period"] * cfg["periods"] * _solves_per_step(cfg["scheme"], registry)
 
 
+#: The work an added thread does, against the first, where a sweep's threads differ from every stored
+#: run's: an assumption (the 3D five-stage iteration runs 1.78x faster on two threads than on one,
+#: quiet machine, ``tests/benchmarks/test_euler3d_bench.py``).
+THREAD_GAIN = 0.8
+
+
+def _speedup(threads: int) -> float:
+    return 1.0 + THREAD_GAIN * (max(1, threads) - 1)
+
+
+def run_threads(run: dict) -> int:
+    """The threads a stored run ran its flow solver on: its ``threads``, else (a run stored before they
+    were kept) its CPU time over its wall time, rounded, at least 1."""
+    t = run.get("threads")
+    if t:
+        return int(t)
+    cpu, wall = run.get("cpu_time_s"), run.get("wall_time_s")
+    return max(1, round(cpu / wall)) if cpu and wall else 1
+
+
 @dataclass
 class StoredCosts:
     """What a store's records of one case, solver and settings say a sweep's units cost."""
 
-    per_solve: dict = field(default_factory=dict)    # N -> seconds a fluid solve (medians)
+    per_solve: dict = field(default_factory=dict)    # threads -> {N -> seconds a fluid solve (medians)}
     runs_per_search: float = RUNS_PER_SEARCH         # whole runs a search that finds a root takes
     done: dict = field(default_factory=dict)         # a search's key -> fluid solves of its stored runs
 
-    def seconds_a_solve(self, n: float) -> float | None:
-        """At ``n`` steps a period: the stored N's figure, or interpolated in log N between the nearest
-        stored below and above (the nearest one outside their range)."""
+    def basis_threads(self, threads: int) -> int | None:
+        """The stored runs' thread count an estimate for ``threads`` uses: the same where stored, else
+        the nearest (fewer first); ``None`` where nothing is stored."""
         if not self.per_solve:
             return None
-        ns = sorted(self.per_solve)
-        below, above = [m for m in ns if m <= n], [m for m in ns if m >= n]
-        if not below or not above:
-            return self.per_solve[ns[0] if not below else ns[-1]]
-        a, b = below[-1], above[0]
-        if a == b:
-            return self.per_solve[a]
-        w = math.log(n / a) / math.log(b / a)
-        return (1.0 - w) * self.per_solve[a] + w * self.per_solve[b]
+        return min(self.per_solve, key=lambda t: (abs(t - threads), t))
+
+    def seconds_a_solve(self, n: float, threads: int = 1) -> float | None:
+        """At ``n`` steps a period, on ``threads``.  The stored runs on as many threads at that N; else
+        the best-covered thread count's figures (interpolated in log N between the nearest stored N
+        below and above, the nearest outside their range: a finer step takes fewer pseudo-iterations a
+        solve), times the median ratio of the two counts' figures at the N both have; where they share
+        none, the runs on as many threads alone; where none ran on as many, the nearest count's scaled
+        by :data:`THREAD_GAIN` (an assumption)."""
+        basis = self.basis_threads(threads)
+        if basis is None:
+            return None
+        own = self.per_solve[basis]
+        if basis == threads and n in own:
+            return own[n]
+        ref = max(sorted(self.per_solve), key=lambda t: len(self.per_solve[t]))
+        common = sorted(set(own) & set(self.per_solve[ref]))
+        if common:
+            ratio = statistics.median(own[m] / self.per_solve[ref][m] for m in common)
+            sec = _interpolated(self.per_solve[ref], n) * ratio
+        else:
+            sec = _interpolated(own, n)
+        return sec * _speedup(basis) / _speedup(threads)
+
+
+def _interpolated(by_n: dict, n: float) -> float:
+    """``by_n`` (N -> seconds) at ``n``: interpolated in log N between the nearest N below and above,
+    the nearest one's figure outside their range."""
+    ns = sorted(by_n)
+    below, above = [m for m in ns if m <= n], [m for m in ns if m >= n]
+    if not below or not above:
+        return by_n[ns[0] if not below else ns[-1]]
+    a, b = below[-1], above[0]
+    if a == b:
+        return by_n[a]
+    w = math.log(n / a) / math.log(b / a)
+    return (1.0 - w) * by_n[a] + w * by_n[b]
 
 
 def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) -> StoredCosts:
     """:class:`StoredCosts` from the stored records of one case and solver with the same settings."""
-    by_n: dict[int, list[float]] = {}
-    by_unit: dict[int, list[float]] = {}
+    by_n: dict[tuple[int, int], list[float]] = {}
+    by_unit: dict[tuple[int, int], list[float]] = {}
     runs: list[int] = []
     out = StoredCosts()
     folder = store.directory(case, solver)
@@ -130,24 +180,27 @@ def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) ->
             if res.get("flutter_speed_index") is not None:
                 runs.append(len(res.get("runs", [])))
             solves = sum(r.get("fluid_solves", 0) for r in res.get("runs", []))
+            threads = max((run_threads(r) for r in res.get("runs", [])), default=1)
         else:
             solves = res.get("fluid_solves", 0)
+            threads = run_threads(res)
         if kind == "flutter-run" and solves:
             key = search_key(cfg)
             out.done[key] = out.done.get(key, 0.0) + float(solves)
         if t and solves and "n_per_period" in cfg:
             # a search's own runs where they are stored (a worker without the store's disk keeps none)
             into = by_unit if kind == "flutter" else by_n
-            into.setdefault(int(cfg["n_per_period"]), []).append(float(t) / float(solves))
-    out.per_solve = {n: statistics.median(v) for n, v in {**by_unit, **by_n}.items()}
+            into.setdefault((threads, int(cfg["n_per_period"])), []).append(float(t) / float(solves))
+    for (threads, n), v in {**by_unit, **by_n}.items():
+        out.per_solve.setdefault(threads, {})[n] = statistics.median(v)
     if runs:
         out.runs_per_search = float(statistics.median(runs))
     return out
 
 
-def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, registry) -> float | None:
-    """A unit's expected seconds (``per_solve``: the solver's own figure, where the store has none)."""
-    sec = costs.seconds_a_solve(cfg["n_per_period"]) or per_solve
+def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, registry, threads: int = 1) -> float | None:
+    """A unit's expected seconds on ``threads`` (``per_solve``: the solver's own figure, where the store has none)."""
+    sec = costs.seconds_a_solve(cfg["n_per_period"], threads) or per_solve
     if sec is None:
         return None
     whole = _whole_run_solves(cfg, registry)
@@ -157,8 +210,11 @@ def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, regist
     return left * whole * sec
 
 
-def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = False) -> SweepPlan:
-    """The units a sweep of ``plan`` needs now (nothing is computed) and their estimated cost."""
+def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = False,
+               workers: int | None = None) -> SweepPlan:
+    """The units a sweep of ``plan`` needs now (nothing is computed) and their estimated cost, for
+    ``workers`` local workers (each giving its flow solver its share of the cores; ``None``: threads
+    as the flow solver takes them in this process)."""
     from benchsuite.plugins import default_registry
 
     registry = registry or default_registry()
@@ -187,13 +243,20 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     case, solver = plan["case"]["name"], plan["solver"]["name"]
     costs = stored_costs(store, case, solver, plan["solver"]["settings"])
     hint = None
+    solver_cls = registry.solver(solver)
+    threads = int(solver_cls.planned_threads(worker_threads(workers) if workers else (os.cpu_count() or 1)))
+    basis = costs.basis_threads(threads)
     out.basis = "from this store's units of the same solver and settings"
+    if basis is not None and (basis != threads or len(costs.per_solve) > 1):
+        out.basis += (f", on {threads} thread(s) a worker" if basis == threads else
+                      f", run on {basis} thread(s), scaled to {threads} a worker by an assumed "
+                      f"{THREAD_GAIN:g} of a thread's work for each added thread")
     if not costs.per_solve:
-        flow = registry.solver(solver)(**plan["solver"]["settings"])
+        flow = solver_cls(**plan["solver"]["settings"])
         hint = getattr(flow, "step_seconds", lambda: None)()
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
-    each = [_unit_seconds(c, costs, hint, registry) for c in out.needed]
+    each = [_unit_seconds(c, costs, hint, registry, threads) for c in out.needed]
     if all(t is not None and math.isfinite(t) for t in each):
         out.seconds = float(sum(each))
     return out
@@ -206,4 +269,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "stored_costs"]
+__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "stored_costs"]

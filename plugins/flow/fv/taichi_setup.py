@@ -18,7 +18,7 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["ARCHS", "cache_dir", "code_digest", "ensure_taichi", "taichi_arch", "taichi_threads"]
+__all__ = ["ARCHS", "cache_dir", "code_digest", "ensure_taichi", "planned_threads", "taichi_arch", "taichi_threads"]
 
 #: The backends a solver's ``arch`` setting may name.
 ARCHS = ("cpu", "cuda")
@@ -63,7 +63,7 @@ def ensure_taichi(num_threads: int | None = None, arch: str | None = None) -> No
     Parameters
     ----------
     num_threads : int, optional
-        ``cpu_max_num_threads``; default ``$BENCHSUITE_TAICHI_THREADS`` or all cores.  Only the first
+        ``cpu_max_num_threads``; default :func:`planned_threads` of all cores.  Only the first
         call decides: Taichi cannot be re-initialised without losing every field.
     arch : str, optional
         ``cpu`` or ``cuda`` (:data:`ARCHS`); ``None``: whatever the process runs on, else ``cpu``.  A
@@ -84,8 +84,7 @@ def ensure_taichi(num_threads: int | None = None, arch: str | None = None) -> No
 
     arch = arch or "cpu"
     if num_threads is None:
-        env = os.environ.get("BENCHSUITE_TAICHI_THREADS")
-        num_threads = int(env) if env else (os.cpu_count() or 1)
+        num_threads = planned_threads(os.cpu_count() or 1)
     # Taichi's offline-cache key leaves out make_cpu_multithreading_loop (1.7.4,
     # offline_cache_util.cpp), so kernels cached with a different value would be loaded as they
     # were: the directory names the value
@@ -100,6 +99,16 @@ def ensure_taichi(num_threads: int | None = None, arch: str | None = None) -> No
     if got != arch:
         raise SettingsError("arch=cuda: Taichi finds no CUDA device on this machine (it would run on the CPU); "
                             "use arch=cpu")
+
+
+def planned_threads(budget: int) -> int:
+    """The threads Taichi takes in a process given ``budget`` cores: ``$BENCHSUITE_TAICHI_THREADS``
+    where set, else the worker's share a sweep gives it (``$BENCHSUITE_THREADS``), else ``budget``."""
+    for name in ("BENCHSUITE_TAICHI_THREADS", "BENCHSUITE_THREADS"):
+        env = os.environ.get(name)
+        if env:
+            return max(1, int(env))
+    return max(1, int(budget))
 
 
 def taichi_arch() -> str | None:
