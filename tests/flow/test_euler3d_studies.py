@@ -21,6 +21,39 @@ def test_flutter_branch_is_the_largest_envelope_near_the_reference_frequency():
     assert flutter_branch(modes, 0.4225, 600.0)["frequency"] == 0.30
 
 
+def test_a_long_run_keeps_every_k_th_step_of_its_history_and_its_last(monkeypatch):
+    """CA-R-K at N = 1040 over 8 periods is 8,320 steps: its unit keeps every 4th step and the last
+    (2,081 samples, some 230 kB of JSON, under the 1 MB a committed unit may hold); a run of up to
+    2,400 steps keeps all; the growth and frequency identified from the kept samples are the whole
+    history's."""
+    import math
+    import types
+
+    import numpy as np
+
+    import benchsuite.simulate as sim
+    from benchsuite.analysis import growth_rate
+    from benchsuite_plugins.flow.euler3d.studies import responses
+
+    def fake(case, flow, scheme, vstar, n_per_period, periods):
+        t = np.linspace(0.0, 8 * 2 * math.pi / 0.4, 8 * n_per_period + 1)
+        q = np.exp(0.01 * t)[:, None] * np.cos(0.4 * t[:, None] + np.arange(4)[None, :])
+        return types.SimpleNamespace(t=t, q=q, status="ok", reason="", fluid_solves=len(t) - 1,
+                                     pseudo_iterations=0, threads=2)
+
+    monkeypatch.setattr(sim, "simulate", fake)
+    flow = types.SimpleNamespace(settings={"mesh": "coarse"})
+    long = responses.response_run(None, flow, "ca-rk", 0.398, 1040, 8.0)
+    assert (long["steps"], long["history_every"], len(long["t"]), long["threads"]) == (8320, 4, 2081, 2)
+    full = fake(None, None, None, None, 1040, 8.0)
+    assert long["t"][-1] == full.t[-1] and long["t"][1] == full.t[4] and long["q"][2][5] == full.q[20, 2]
+    assert len(json.dumps(long)) < 400_000
+    short = responses.response_run(None, flow, "hlm4", 0.398, 208, 8.0)
+    assert short["history_every"] == 1 and len(short["t"]) == 1665
+    kept = growth_rate(np.asarray(long["t"]), np.asarray(long["q"]).T)
+    assert kept.growth_rate == pytest.approx(0.01, rel=1e-6) and kept.frequency == pytest.approx(0.4, rel=1e-6)
+
+
 def test_flutter_estimate_interpolates_the_branch_s_zero_growth():
     runs = [dict(vstar=0.45, branch=dict(growth_rate=0.02, frequency=0.38)),
             dict(vstar=0.30, branch=dict(growth_rate=-0.03, frequency=0.44)),

@@ -69,16 +69,32 @@ def flutter_branch(modes: list[dict], frequency: float, span: float) -> dict | N
     return max(near, key=envelope) if near else None
 
 
+#: The most samples a stored history keeps: a run of more steps keeps every k-th (and its last), so
+#: that a unit stays small (CA-R-K at N = 1040 over 8 periods is 8,320 steps; every 4th is still 130
+#: samples a flutter period and 50 a period of the highest mode).
+MAX_SAMPLES = 2400
+
+
+def history_stride(steps: int) -> int:
+    """Every how many steps a history of ``steps`` steps is kept (:data:`MAX_SAMPLES`)."""
+    return max(1, math.ceil(steps / MAX_SAMPLES))
+
+
 def response_run(case, flow, scheme, v, n_per_period, periods) -> dict:
-    """One run: its status, cost and four modal histories (the identification is the report's)."""
+    """One run: its status, cost (wall and CPU time, the flow solver's threads) and four modal
+    histories, every :func:`history_stride`-th step and the last (the identification is the report's)."""
     from benchsuite.simulate import simulate
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods)
-    return dict(vstar=float(v), status=r.status, reason=r.reason, steps=len(r.t) - 1,
+    steps = len(r.t) - 1
+    every = history_stride(steps)
+    keep = np.unique(np.r_[np.arange(0, steps + 1, every), steps])
+    return dict(vstar=float(v), status=r.status, reason=r.reason, steps=steps,
                 fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
-                wall_time_s=time.perf_counter() - t0, mesh=flow.settings["mesh"], t=[float(x) for x in r.t],
-                q=[[float(x) for x in row] for row in r.q.T])
+                wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0, threads=int(r.threads),
+                mesh=flow.settings["mesh"], history_every=every, t=[float(x) for x in r.t[keep]],
+                q=[[float(x) for x in row] for row in r.q[keep].T])
 
 
 def identify(rec: dict, case, weights) -> dict:
