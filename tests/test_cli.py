@@ -235,6 +235,40 @@ def test_sweep_xtol_and_first_step_reach_every_search(tmp_path, capsys):
     assert main(["sweep", "--case", "typical-section", "--xtol", "0", "--dry-run"]) == ExitCode.USAGE_ERROR
 
 
+def test_each_sweep_call_logs_its_plan_against_what_its_units_took(tmp_path, capsys):
+    """A call that computes units appends its account to the store's ``pieces.jsonl``: the plan's
+    estimate for the units it computed (the plan's own per-unit figures, taken here before the call)
+    and their own wall times summed (from their records); a call that computes nothing logs nothing;
+    the report prints each call with the ratio."""
+    import json as _json
+
+    from benchsuite.simulate import resolve_case
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan
+    from benchsuite.sweep.estimate import plan_sweep
+
+    res, rep = tmp_path / "res", tmp_path / "rep"
+    base = ["sweep", "--case", "typical-section", "--solver", "theodorsen", "--tables", "convergence", "--schemes",
+            "hlm2", "--executor", "serial", "--results", str(res), "--reports", str(rep)]
+    assert main([*base, "--n-per-period", "40", "--no-report"]) == ExitCode.OK
+    store = ResultsStore(res)
+    plan = make_plan(resolve_case("typical-section"), "theodorsen", ["hlm2"], [40, 80], tables="convergence")
+    before = plan_sweep(plan, store, workers=1)
+    assert len(before.needed) == 1 and before.per_unit[next(iter(before.per_unit))] > 0
+    assert main([*base, "--n-per-period", "40,80"]) == ExitCode.OK
+    assert main([*base, "--n-per-period", "40,80", "--no-report"]) == ExitCode.OK          # all stored
+    pieces = store.pieces("typical-section", "theodorsen")
+    assert [p["computed"] for p in pieces] == [1, 1]
+    unit = next(r for r in res.rglob("flutter/*.json") if _json.loads(r.read_text())["config"]["n_per_period"] == 80)
+    took = _json.loads(unit.read_text())["result"]["unit_wall_time_s"]
+    last = pieces[-1]
+    assert last["estimated_unit_s"] == pytest.approx(sum(before.per_unit.values()))
+    assert last["unit_s"] == pytest.approx(took) and last["unplanned"] == 0 and last["workers"] == 1
+    assert "--n-per-period 40,80" in last["command"] and last["provenance"]["hostname"]
+    text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
+    assert "## The sweep's pieces" in text and f"| {took / last['estimated_unit_s']:.2f} |" in text
+
+
 def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, capsys):
     """Pieces of a sweep (a scheme each) then ``--stored-only`` with the whole sweep's arguments: the
     manifest and the reports are the whole sweep's, the units no piece ran shown missing, and nothing

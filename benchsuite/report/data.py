@@ -20,6 +20,8 @@ class SweepData:
     missing: list = field(default_factory=list)
     #: (scheme, N) -> the stored runs of a flutter search whose unit is missing (a search part way)
     partial: dict = field(default_factory=dict)
+    #: the sweep calls that computed its units, as the store logged them (``ResultsStore.log_piece``)
+    pieces: list = field(default_factory=list)
 
     @property
     def plan(self) -> dict:
@@ -32,6 +34,7 @@ def collect(analysis: Analysis, corrupt: list | None = None, store: ResultsStore
     data = SweepData(analysis, list(corrupt or []))
     data.missing = [unit_label(c) for c in analysis.needed]
     if store is not None:
+        data.pieces = store.pieces(analysis.plan["case"]["name"], analysis.plan["solver"]["name"])
         searches = [c for c in analysis.needed if c["kind"] == "flutter"]
         runs = store.search_runs(analysis.plan["case"]["name"], analysis.plan["solver"]["name"]) if searches else {}
         for cfg in searches:

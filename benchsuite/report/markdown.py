@@ -163,6 +163,33 @@ def unit_cost_cell(row: dict) -> str:
     return text
 
 
+def pieces_text(data: SweepData) -> list[str]:
+    """The sweep calls that computed units (the store's ``pieces.jsonl``): each one's plan estimate for
+    the units it computed against what they took, so a reader sees how far to trust a plan."""
+    if not data.pieces:
+        return []
+
+    def hours(x: Any) -> str:
+        return "—" if x is None else (f"{x / 3600:.2f} h" if x >= 360 else f"{x:.0f} s")
+
+    body = []
+    for p in data.pieces:
+        prov = p.get("provenance") or {}
+        est, took = p.get("estimated_unit_s"), p.get("unit_s")
+        ratio = f"{took / est:.2f}" if est and took else "—"
+        body.append([str(prov.get("date", "?")), str(prov.get("hostname", "?")), f"{p.get('workers', '?')} × {p.get('threads', '?')}",
+                     f"{p.get('computed', 0)}" + (f" (+{p['unplanned']} unplanned)" if p.get("unplanned") else ""),
+                     hours(est), hours(took), ratio, hours(p.get("wall_time_s"))])
+    return ["## The sweep's pieces: its plan against what it took", "",
+            "Each call of `benchsuite sweep` that computed units (the store's `pieces.jsonl`): its workers × the flow "
+            "solver's threads a worker, the units it computed, the plan's estimate for those units and what they "
+            "took (each unit's own wall time, summed: worker-seconds, without waiting for units held elsewhere), "
+            "their ratio (the plan is asked to be within a factor of 2), and the call's whole wall time. "
+            "Units a stability scan added after the plan was printed are `unplanned` and not in the ratio.", "",
+            markdown_table(["started", "host", "workers × threads", "units computed", "estimated", "took",
+                            "took / estimated", "call's wall time"], body), ""]
+
+
 def growing_modes_text(rows: list[dict], an) -> list[str]:
     """Where a search found no flutter point, the mode that grows: a flutter mode or a parasitic one."""
     bad = [r for r in rows if r["status"] == "unstable" and r.get("growing_kind")]
@@ -329,6 +356,7 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
                *_per_period_table(by, schemes, ns),
                "![accuracy against cost](accuracy_cost.png)", ""]
         files.append(_csv(out / "cost.csv", t["cost"]))
+    md += pieces_text(data)
     if "convergence" in plan["tables"]:
         md += ["## Figures", "", "![error against N](convergence.png)", "",
                f"Pitch response at V\\* = {an.vstar0:.6g} (where every flutter search starts), several N per scheme "

@@ -47,6 +47,8 @@ class SweepPlan:
     basis: str = ""                                 # where the seconds a step come from
     adaptive: bool = False                          # stability scans add units as verdicts come in
     elsewhere: int = 0                              # needed units another sweep on this store computes now
+    per_unit: dict = field(default_factory=dict)    # a needed unit's key -> its estimated seconds (or None)
+    threads: int = 1                                # the flow solver's threads a worker, as planned
 
     def text(self, workers: int = 1) -> str:
         kinds = {}
@@ -257,9 +259,36 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
     each = [_unit_seconds(c, costs, hint, registry, threads) for c in out.needed]
+    out.per_unit = {planner.key_of(c): t for c, t in zip(out.needed, each)}
+    out.threads = threads
     if all(t is not None and math.isfinite(t) for t in each):
         out.seconds = float(sum(each))
     return out
+
+
+def piece_account(planned: SweepPlan, outcome, command: str, workers: int) -> dict:
+    """One sweep call's account, for the store's ``pieces.jsonl`` (:meth:`ResultsStore.log_piece`):
+    what its plan estimated for the units it computed against what they took (each unit's own wall
+    time, ``unit_wall_time_s``, summed: worker-seconds, so that waiting for units held elsewhere and
+    idle workers do not count), and its whole wall time.  Units it computed that the plan did not
+    hold (a stability scan's next N) are counted apart, ``unplanned``."""
+    from benchsuite.store import provenance
+
+    estimated, took, unplanned = 0.0, 0.0, 0
+    for key in outcome.computed_keys:
+        rec = outcome.known.get(key)
+        t = (getattr(rec, "result", None) or {}).get("unit_wall_time_s")
+        e = planned.per_unit.get(key)
+        if e is None or t is None:
+            unplanned += 1
+            continue
+        estimated += e
+        took += float(t)
+    return {"command": command, "provenance": provenance(), "executor": outcome.executor, "workers": int(workers),
+            "threads": planned.threads, "planned_units": len(planned.needed),
+            "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
+            "basis": planned.basis, "computed": outcome.computed, "failed": len(outcome.failures),
+            "unplanned": unplanned, "estimated_unit_s": estimated, "unit_s": took, "wall_time_s": outcome.wall_time_s}
 
 
 def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | None:
@@ -269,4 +298,5 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "stored_costs"]
+__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "piece_account", "plan_sweep", "run_threads",
+           "stored_costs"]

@@ -33,6 +33,7 @@ class SweepOutcome:
     failures: dict                   # key -> (config, error)
     reused: int = 0
     computed: int = 0
+    computed_keys: list = field(default_factory=list)   # the units this sweep computed, in order
     corrupt: list = field(default_factory=list)
     wall_time_s: float = 0.0
     executor: str = ""
@@ -217,6 +218,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             meta = {**provenance(), "executor": out.executor}
             known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
             out.computed += 1
+            out.computed_keys.append(key)
             bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: "
                      f"{outcome_text(payload['result'])} · ETA {bar.eta}")
         else:
