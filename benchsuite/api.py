@@ -254,9 +254,10 @@ class FlowSolver(ABC):
         return self.description
 
     @classmethod
-    def planned_threads(cls, budget: int) -> int:
-        """The threads a run of this solver uses in a worker that may use ``budget`` cores: 1 for a
-        solver that runs on the calling thread (a sweep's estimate compares stored runs on as many)."""
+    def planned_threads(cls, budget: int, settings: dict | None = None) -> int:
+        """The threads a run of this solver with ``settings`` uses in a worker that may use ``budget``
+        cores, as :meth:`threads` will report them: 1 for a solver that runs on the calling thread (a
+        sweep's estimate compares stored runs on as many)."""
         return 1
 
     def threads(self) -> int:

@@ -265,8 +265,13 @@ def test_each_sweep_call_logs_its_plan_against_what_its_units_took(tmp_path, cap
     assert last["estimated_unit_s"] == pytest.approx(sum(before.per_unit.values()))
     assert last["unit_s"] == pytest.approx(took) and last["unplanned"] == 0 and last["workers"] == 1
     assert "--n-per-period 40,80" in last["command"] and last["provenance"]["hostname"]
+    assert last["started"] <= last["provenance"]["date"] and last["settings"] == plan["solver"]["settings"]
     text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
     assert "## The sweep's pieces" in text and f"| {took / last['estimated_unit_s']:.2f} |" in text
+    from benchsuite import report
+
+    store.log_piece("typical-section", "theodorsen", dict(last, settings={"time_order": 1}))  # another sweep's
+    assert len(report.load(res, "typical-section", "theodorsen").pieces) == 2
 
 
 def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, capsys):

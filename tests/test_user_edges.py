@@ -306,6 +306,7 @@ def test_a_worker_gives_a_threaded_flow_solver_its_share_of_the_cores(monkeypatc
     from benchsuite_plugins.flow.fv.taichi_setup import planned_threads
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(executors, "limit_blas_threads", lambda n=1: n)   # the test process keeps its BLAS
     assert (executors.worker_threads(1), executors.worker_threads(2), executors.worker_threads(3)) == (2, 1, 1)
     for name in ("BENCHSUITE_TAICHI_THREADS", executors.THREADS_ENV):
         monkeypatch.setenv(name, "0")                         # recorded, so the test leaves them as they were
@@ -317,6 +318,9 @@ def test_a_worker_gives_a_threaded_flow_solver_its_share_of_the_cores(monkeypatc
     assert planned_threads(2) == 2
     executors._worker_init(threads=5)                          # set already: left as it is
     assert os.environ[executors.THREADS_ENV] == "1"
+    from benchsuite_plugins.flow.fv.driver import DualTimeSolver
+
+    assert DualTimeSolver.planned_threads(2, {}) == 2 and DualTimeSolver.planned_threads(2, {"arch": "cuda"}) == 1
 
 
 def test_the_eta_is_the_elapsed_time_scaled_by_the_work_left():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 
 from benchsuite import report, sweep
 from benchsuite.cli.common import (SET_HELP, DEFAULT_REPORTS, DEFAULT_RESULTS, add_case_store_arguments, canonical_command,
@@ -95,6 +96,7 @@ def cmd_sweep(args) -> int:
         err.print(planned.text(workers) if not args.stored_only else
                   f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
                   highlight=False)
+    started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     try:
         outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
                             warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False),
@@ -106,7 +108,8 @@ def cmd_sweep(args) -> int:
     executor.shutdown()
     write_manifest(store, outcome, command)
     if not args.stored_only and outcome.computed:
-        store.log_piece(plan["case"]["name"], plan["solver"]["name"], piece_account(planned, outcome, command, workers))
+        store.log_piece(plan["case"]["name"], plan["solver"]["name"], piece_account(planned, outcome, command, workers,
+                                                                                             started))
     data = report.collect(outcome.analysis, store=store)
     files = [] if args.no_report else report.write_reports(data, reports, command=command)
     summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "

@@ -34,7 +34,9 @@ def collect(analysis: Analysis, corrupt: list | None = None, store: ResultsStore
     data = SweepData(analysis, list(corrupt or []))
     data.missing = [unit_label(c) for c in analysis.needed]
     if store is not None:
-        data.pieces = store.pieces(analysis.plan["case"]["name"], analysis.plan["solver"]["name"])
+        plan = analysis.plan
+        data.pieces = [p for p in store.pieces(plan["case"]["name"], plan["solver"]["name"])
+                       if p.get("settings") == plan["solver"]["settings"]]
         searches = [c for c in analysis.needed if c["kind"] == "flutter"]
         runs = store.search_runs(analysis.plan["case"]["name"], analysis.plan["solver"]["name"]) if searches else {}
         for cfg in searches:

@@ -177,15 +177,18 @@ def pieces_text(data: SweepData) -> list[str]:
         prov = p.get("provenance") or {}
         est, took = p.get("estimated_unit_s"), p.get("unit_s")
         ratio = f"{took / est:.2f}" if est and took else "—"
-        body.append([str(prov.get("date", "?")), str(prov.get("hostname", "?")), f"{p.get('workers', '?')} × {p.get('threads', '?')}",
-                     f"{p.get('computed', 0)}" + (f" (+{p['unplanned']} unplanned)" if p.get("unplanned") else ""),
+        extra = [f"{p[k]} {k}" for k in ("unplanned", "unestimated") if p.get(k)]
+        body.append([str(p.get("started") or "?"), str(prov.get("hostname", "?")),
+                     f"{p.get('workers', '?')} × {p.get('threads', '?')}",
+                     f"{p.get('computed', 0)}" + (f" ({', '.join(extra)})" if extra else ""),
                      hours(est), hours(took), ratio, hours(p.get("wall_time_s"))])
     return ["## The sweep's pieces: its plan against what it took", "",
             "Each call of `benchsuite sweep` that computed units (the store's `pieces.jsonl`): its workers × the flow "
             "solver's threads a worker, the units it computed, the plan's estimate for those units and what they "
             "took (each unit's own wall time, summed: worker-seconds, without waiting for units held elsewhere), "
             "their ratio (the plan is asked to be within a factor of 2), and the call's whole wall time. "
-            "Units a stability scan added after the plan was printed are `unplanned` and not in the ratio.", "",
+            "Units a stability scan added after the plan was printed (`unplanned`) and units the plan could not "
+            "estimate (`unestimated`) are not in the ratio.", "",
             markdown_table(["started", "host", "workers × threads", "units computed", "estimated", "took",
                             "took / estimated", "call's wall time"], body), ""]
 
@@ -230,9 +233,10 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
     files: list[Path] = []
     md = _header(data, command)
     if data.missing or data.corrupt:
+        where = (": each one's runs so far and bracket in the table of the searches' runs"
+                 if "convergence" in plan["tables"] else "")
         part = (f" ({len(data.partial)} of them flutter searches part way, {sum(map(len, data.partial.values()))} "
-                "runs stored: each one's runs so far and bracket in the table of the searches' runs)"
-                if data.partial else "")
+                f"runs stored{where})" if data.partial else "")
         md += ["> **Incomplete:** " + f"{len(data.missing)} units missing{part}, {len(data.corrupt)} corrupt "
                + ("(the units its pieces have not run yet; the same command without `--stored-only` computes them)."
                   if "--stored-only" in command else "(rerun `benchsuite sweep` with the same options to complete)."),

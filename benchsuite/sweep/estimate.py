@@ -246,13 +246,15 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     costs = stored_costs(store, case, solver, plan["solver"]["settings"])
     hint = None
     solver_cls = registry.solver(solver)
-    threads = int(solver_cls.planned_threads(worker_threads(workers) if workers else (os.cpu_count() or 1)))
+    threads = int(solver_cls.planned_threads(worker_threads(workers) if workers else (os.cpu_count() or 1),
+                                             plan["solver"]["settings"]))
     basis = costs.basis_threads(threads)
     out.basis = "from this store's units of the same solver and settings"
     if basis is not None and (basis != threads or len(costs.per_solve) > 1):
         out.basis += (f", on {threads} thread(s) a worker" if basis == threads else
                       f", run on {basis} thread(s), scaled to {threads} a worker by an assumed "
-                      f"{THREAD_GAIN:g} of a thread's work for each added thread")
+                      f"{THREAD_GAIN:g} of a thread's work for each added thread, an assumption that may be "
+                      "wrong either way")
     if not costs.per_solve:
         flow = solver_cls(**plan["solver"]["settings"])
         hint = getattr(flow, "step_seconds", lambda: None)()
@@ -266,29 +268,35 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     return out
 
 
-def piece_account(planned: SweepPlan, outcome, command: str, workers: int) -> dict:
+def piece_account(planned: SweepPlan, outcome, command: str, workers: int, started: str = "") -> dict:
     """One sweep call's account, for the store's ``pieces.jsonl`` (:meth:`ResultsStore.log_piece`):
     what its plan estimated for the units it computed against what they took (each unit's own wall
     time, ``unit_wall_time_s``, summed: worker-seconds, so that waiting for units held elsewhere and
-    idle workers do not count), and its whole wall time.  Units it computed that the plan did not
-    hold (a stability scan's next N) are counted apart, ``unplanned``."""
+    idle workers do not count), and its whole wall time, with the solver settings it ran (a report
+    shows the pieces of its own settings).  Units it computed that the plan did not hold (a stability
+    scan's next N) are counted apart, ``unplanned``, and so are those it held without an estimate
+    (``unestimated``: no stored cost and no figure from the solver)."""
     from benchsuite.store import provenance
 
-    estimated, took, unplanned = 0.0, 0.0, 0
+    estimated, took, unplanned, unestimated = 0.0, 0.0, 0, 0
     for key in outcome.computed_keys:
         rec = outcome.known.get(key)
         t = (getattr(rec, "result", None) or {}).get("unit_wall_time_s")
-        e = planned.per_unit.get(key)
-        if e is None or t is None:
+        if key not in planned.per_unit:
             unplanned += 1
+            continue
+        e = planned.per_unit[key]
+        if e is None or t is None:
+            unestimated += 1
             continue
         estimated += e
         took += float(t)
-    return {"command": command, "provenance": provenance(), "executor": outcome.executor, "workers": int(workers),
+    return {"command": command, "started": started, "provenance": provenance(), "executor": outcome.executor,
+            "settings": outcome.plan["solver"]["settings"], "workers": int(workers),
             "threads": planned.threads, "planned_units": len(planned.needed),
             "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
             "basis": planned.basis, "computed": outcome.computed, "failed": len(outcome.failures),
-            "unplanned": unplanned, "estimated_unit_s": estimated, "unit_s": took, "wall_time_s": outcome.wall_time_s}
+            "unplanned": unplanned, "unestimated": unestimated, "estimated_unit_s": estimated, "unit_s": took, "wall_time_s": outcome.wall_time_s}
 
 
 def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | None:

@@ -22,10 +22,11 @@ def test_flutter_branch_is_the_largest_envelope_near_the_reference_frequency():
 
 
 def test_a_long_run_keeps_every_k_th_step_of_its_history_and_its_last(monkeypatch):
-    """CA-R-K at N = 1040 over 8 periods is 8,320 steps: its unit keeps every 4th step and the last
-    (2,081 samples, some 230 kB of JSON, under the 1 MB a committed unit may hold); a run of up to
-    2,400 steps keeps all; the growth and frequency identified from the kept samples are the whole
-    history's."""
+    """CA-R-K at N = 1040 over 8 periods is 8,320 steps: its unit keeps every 4th step back from the
+    last (2,081 samples, some 230 kB of JSON, under the 1 MB a committed unit may hold); a run of up to
+    2,400 steps keeps all; a run stopped at a step that is no multiple of the stride (diverged) keeps
+    evenly spaced samples ending on its last; the growth and frequency identified from the kept
+    samples are the whole history's."""
     import math
     import types
 
@@ -35,8 +36,10 @@ def test_a_long_run_keeps_every_k_th_step_of_its_history_and_its_last(monkeypatc
     from benchsuite.analysis import growth_rate
     from benchsuite_plugins.flow.euler3d.studies import responses
 
+    stop = {}
+
     def fake(case, flow, scheme, vstar, n_per_period, periods):
-        t = np.linspace(0.0, 8 * 2 * math.pi / 0.4, 8 * n_per_period + 1)
+        t = np.linspace(0.0, 8 * 2 * math.pi / 0.4, 8 * n_per_period + 1)[:stop.get("at")]
         q = np.exp(0.01 * t)[:, None] * np.cos(0.4 * t[:, None] + np.arange(4)[None, :])
         return types.SimpleNamespace(t=t, q=q, status="ok", reason="", fluid_solves=len(t) - 1,
                                      pseudo_iterations=0, threads=2)
@@ -52,6 +55,13 @@ def test_a_long_run_keeps_every_k_th_step_of_its_history_and_its_last(monkeypatc
     assert short["history_every"] == 1 and len(short["t"]) == 1665
     kept = growth_rate(np.asarray(long["t"]), np.asarray(long["q"]).T)
     assert kept.growth_rate == pytest.approx(0.01, rel=1e-6) and kept.frequency == pytest.approx(0.4, rel=1e-6)
+    stop["at"] = 8000                                                    # 7,999 steps: every 4th from step 3
+    cut = responses.response_run(None, flow, "ca-rk", 0.398, 1040, 8.0)
+    full = fake(None, None, None, None, 1040, 8.0)
+    assert cut["steps"] == 7999 and cut["t"][-1] == full.t[-1] and cut["t"][0] == full.t[3]
+    assert np.ptp(np.diff(cut["t"])) < 1e-9 * cut["t"][-1]
+    kept = growth_rate(np.asarray(cut["t"]), np.asarray(cut["q"]).T)
+    assert kept.growth_rate == pytest.approx(0.01, rel=1e-6)
 
 
 def test_flutter_estimate_interpolates_the_branch_s_zero_growth():

@@ -17,7 +17,7 @@ import numpy as np
 from benchsuite.api import BenchsuiteError, FlowSolver, Setting
 from benchsuite.progress import note
 from benchsuite_plugins.flow.fv.dual_time import load_steady, save_steady
-from benchsuite_plugins.flow.fv.taichi_setup import cache_dir, planned_threads, taichi_threads
+from benchsuite_plugins.flow.fv.taichi_setup import cache_dir, planned_threads, taichi_arch, taichi_threads
 
 log = logging.getLogger("benchsuite")
 
@@ -106,13 +106,16 @@ class DualTimeSolver(FlowSolver):
     ``steady_key()``, ``steady_shape()`` and ``_converge_steady() -> (U, info)``."""
 
     @classmethod
-    def planned_threads(cls, budget: int) -> int:
-        """Taichi's threads in a worker given ``budget`` cores (:func:`~taichi_setup.planned_threads`)."""
+    def planned_threads(cls, budget: int, settings: dict | None = None) -> int:
+        """Taichi's CPU threads in a worker given ``budget`` cores (:func:`~taichi_setup.planned_threads`);
+        1 on CUDA (the device does the work: runs there are compared with runs there)."""
+        if (settings or {}).get("arch") == "cuda":
+            return 1
         return planned_threads(budget)
 
     def threads(self) -> int:
-        """The threads Taichi runs this process's kernels on (on CUDA, the tasks its loops split into)."""
-        return taichi_threads() or 1
+        """The CPU threads Taichi runs this process's kernels on (1 on CUDA, as :meth:`planned_threads`)."""
+        return (taichi_threads() or 1) if taichi_arch() in (None, "cpu") else 1
 
     def steady_state(self) -> dict:
         """Converge (or load from ``$BENCHSUITE_CACHE_DIR/<solver>/``) the steady start; returns its info."""

@@ -69,9 +69,10 @@ def flutter_branch(modes: list[dict], frequency: float, span: float) -> dict | N
     return max(near, key=envelope) if near else None
 
 
-#: The most samples a stored history keeps: a run of more steps keeps every k-th (and its last), so
-#: that a unit stays small (CA-R-K at N = 1040 over 8 periods is 8,320 steps; every 4th is still 130
-#: samples a flutter period and 50 a period of the highest mode).
+#: The most samples a stored history keeps: a run of more steps keeps every k-th, counted back from
+#: its last (evenly spaced, as the identification needs), so that a unit stays small (CA-R-K at
+#: N = 1040 over 8 periods is 8,320 steps; every 4th is still 260 samples a flutter period and 43 a
+#: period of the highest mode).
 MAX_SAMPLES = 2400
 
 
@@ -82,14 +83,14 @@ def history_stride(steps: int) -> int:
 
 def response_run(case, flow, scheme, v, n_per_period, periods) -> dict:
     """One run: its status, cost (wall and CPU time, the flow solver's threads) and four modal
-    histories, every :func:`history_stride`-th step and the last (the identification is the report's)."""
+    histories, every :func:`history_stride`-th step back from the last (the identification is the report's)."""
     from benchsuite.simulate import simulate
 
     t0, c0 = time.perf_counter(), time.process_time()
     r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods)
     steps = len(r.t) - 1
     every = history_stride(steps)
-    keep = np.unique(np.r_[np.arange(0, steps + 1, every), steps])
+    keep = np.arange(steps % every, steps + 1, every)      # evenly spaced, ending on the last step
     return dict(vstar=float(v), status=r.status, reason=r.reason, steps=steps,
                 fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
                 wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0, threads=int(r.threads),
