@@ -343,41 +343,6 @@ class ResultsStore:
             runs.sort(key=lambda r: r.get("vstar") or 0.0)
         return out
 
-    def pieces_path(self, case: str, solver: str) -> Path:
-        return self.directory(case, solver) / "pieces.jsonl"
-
-    def log_piece(self, case: str, solver: str, piece: dict) -> Path:
-        """Append one sweep call's account (what it computed, its plan's estimate, what it took) to
-        ``pieces.jsonl``: one line, written with one ``write`` in append mode, so pieces running side by
-        side do not interleave."""
-        path = self.pieces_path(case, solver)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        line = (json.dumps(json_safe(piece), sort_keys=True) + "\n").encode()
-        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666 & ~_umask())
-        try:
-            os.write(fd, line)
-        finally:
-            os.close(fd)
-        return path
-
-    def pieces(self, case: str, solver: str) -> list[dict]:
-        """The logged sweep calls of ``case``/``solver`` (:meth:`log_piece`), oldest first; an unreadable
-        line (a piece killed while writing) is left out."""
-        path = self.pieces_path(case, solver)
-        out = []
-        try:
-            lines = path.read_text().splitlines()
-        except OSError:
-            return out
-        for line in lines:
-            try:
-                doc = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(doc, dict):
-                out.append(doc)
-        return out
-
     def manifest_path(self, case: str, solver: str) -> Path:
         return self.directory(case, solver) / "sweep.json"
 

@@ -257,7 +257,9 @@ def test_each_sweep_call_logs_its_plan_against_what_its_units_took(tmp_path, cap
     assert len(before.needed) == 1 and before.per_unit[next(iter(before.per_unit))] > 0
     assert main([*base, "--n-per-period", "40,80"]) == ExitCode.OK
     assert main([*base, "--n-per-period", "40,80", "--no-report"]) == ExitCode.OK          # all stored
-    pieces = store.pieces("typical-section", "theodorsen")
+    from benchsuite.sweep.pieces import log_piece, pieces as logged
+
+    pieces = logged(store, "typical-section", "theodorsen")
     assert [p["computed"] for p in pieces] == [1, 1]
     unit = next(r for r in res.rglob("flutter/*.json") if _json.loads(r.read_text())["config"]["n_per_period"] == 80)
     took = _json.loads(unit.read_text())["result"]["unit_wall_time_s"]
@@ -270,7 +272,7 @@ def test_each_sweep_call_logs_its_plan_against_what_its_units_took(tmp_path, cap
     assert "## The sweep's pieces" in text and f"| {took / last['estimated_unit_s']:.2f} |" in text
     from benchsuite import report
 
-    store.log_piece("typical-section", "theodorsen", dict(last, settings={"time_order": 1}))  # another sweep's
+    log_piece(store, "typical-section", "theodorsen", dict(last, settings={"time_order": 1}))  # another sweep's
     assert len(report.load(res, "typical-section", "theodorsen").pieces) == 2
 
 

@@ -14,7 +14,8 @@ from benchsuite.errors import ExitCode, UsageError
 from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
-from benchsuite.sweep.estimate import piece_account, plan_sweep
+from benchsuite.sweep.estimate import plan_sweep
+from benchsuite.sweep.pieces import log_piece, piece_account
 from benchsuite.sweep import DEFAULT_SEARCH, DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
 
 
@@ -108,7 +109,7 @@ def cmd_sweep(args) -> int:
     executor.shutdown()
     write_manifest(store, outcome, command)
     if not args.stored_only and outcome.computed:
-        store.log_piece(plan["case"]["name"], plan["solver"]["name"], piece_account(planned, outcome, command, workers,
+        log_piece(store, plan["case"]["name"], plan["solver"]["name"], piece_account(planned, outcome, command, workers,
                                                                                              started))
     data = report.collect(outcome.analysis, store=store)
     files = [] if args.no_report else report.write_reports(data, reports, command=command)

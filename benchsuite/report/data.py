@@ -9,6 +9,7 @@ from typing import Any
 from benchsuite.api import BenchsuiteError
 from benchsuite.store import CorruptResult, Record, ResultsStore, search_key
 from benchsuite.sweep import Analysis, Planner, is_failed, unit_label
+from benchsuite.sweep.pieces import pieces
 
 
 @dataclass
@@ -35,8 +36,7 @@ def collect(analysis: Analysis, corrupt: list | None = None, store: ResultsStore
     data.missing = [unit_label(c) for c in analysis.needed]
     if store is not None:
         plan = analysis.plan
-        data.pieces = [p for p in store.pieces(plan["case"]["name"], plan["solver"]["name"])
-                       if p.get("settings") == plan["solver"]["settings"]]
+        data.pieces = pieces(store, plan["case"]["name"], plan["solver"]["name"], plan["solver"]["settings"])
         searches = [c for c in analysis.needed if c["kind"] == "flutter"]
         runs = store.search_runs(analysis.plan["case"]["name"], analysis.plan["solver"]["name"]) if searches else {}
         for cfg in searches:

@@ -268,37 +268,6 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     return out
 
 
-def piece_account(planned: SweepPlan, outcome, command: str, workers: int, started: str = "") -> dict:
-    """One sweep call's account, for the store's ``pieces.jsonl`` (:meth:`ResultsStore.log_piece`):
-    what its plan estimated for the units it computed against what they took (each unit's own wall
-    time, ``unit_wall_time_s``, summed: worker-seconds, so that waiting for units held elsewhere and
-    idle workers do not count), and its whole wall time, with the solver settings it ran (a report
-    shows the pieces of its own settings).  Units it computed that the plan did not hold (a stability
-    scan's next N) are counted apart, ``unplanned``, and so are those it held without an estimate
-    (``unestimated``: no stored cost and no figure from the solver)."""
-    from benchsuite.store import provenance
-
-    estimated, took, unplanned, unestimated = 0.0, 0.0, 0, 0
-    for key in outcome.computed_keys:
-        rec = outcome.known.get(key)
-        t = (getattr(rec, "result", None) or {}).get("unit_wall_time_s")
-        if key not in planned.per_unit:
-            unplanned += 1
-            continue
-        e = planned.per_unit[key]
-        if e is None or t is None:
-            unestimated += 1
-            continue
-        estimated += e
-        took += float(t)
-    return {"command": command, "started": started, "provenance": provenance(), "executor": outcome.executor,
-            "settings": outcome.plan["solver"]["settings"], "workers": int(workers),
-            "threads": planned.threads, "planned_units": len(planned.needed),
-            "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
-            "basis": planned.basis, "computed": outcome.computed, "failed": len(outcome.failures),
-            "unplanned": unplanned, "unestimated": unestimated, "estimated_unit_s": estimated, "unit_s": took, "wall_time_s": outcome.wall_time_s}
-
-
 def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | None:
     """The time left: elapsed times the work left over the work done (``None`` before any is done)."""
     if work_done <= 0 or work_total <= work_done:
@@ -306,5 +275,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "piece_account", "plan_sweep", "run_threads",
-           "stored_costs"]
+__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "stored_costs"]
