@@ -18,7 +18,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
-    "core": {"__init__", "errors", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
+    "core": {"__init__", "errors", "settings_spec", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
              "provenance", "progress"},
     "runs": {"simulate", "analysis", "flutter", "search_runs", "boundary", "verification", "overrides", "convergence",
              "linear_stability", "pencil"},
