@@ -113,3 +113,25 @@ def test_no_reference_is_a_clear_error(monkeypatch):
     c = resolve_case("typical-section")
     with pytest.raises(BenchsuiteError, match=r"\[reference.theodorsen\]"):
         time_step(c, make_solver(c, "theodorsen"), 10)
+
+
+def test_step_notes_say_the_pace_and_the_time_left(caplog):
+    """A run's progress notes, on a fake clock: 100 steps of 2 s and 30 pseudo-iterations each,
+    noted at most every 120 s; at step 400 of 1000, 600 s after step 100: 2 s a step, 600 steps left,
+    so 20 min left."""
+    import logging
+    from types import SimpleNamespace
+
+    from benchsuite.progress import step_notes
+
+    now = {"t": 0.0}
+    counters = SimpleNamespace(pseudo_iterations=0)
+    on_step = step_notes("ca-rk N = 1040", every_s=120.0, clock=lambda: now["t"])
+    with caplog.at_level(logging.INFO, logger="benchsuite.progress"):
+        for step in range(100, 1001, 10):
+            now["t"], counters.pseudo_iterations = 2.0 * (step - 100), 30 * step
+            on_step(step, 1000, None, counters)
+    lines = [r.getMessage() for r in caplog.records]
+    assert len(lines) == 1800 // 120           # one note a 120 s of the 1800 s run after its first call
+    assert "step 400/1000 (40 %)" in lines[4] and "30.0 pseudo-iterations a step" in lines[4]
+    assert lines[4].endswith("10 min, about 20 min left")

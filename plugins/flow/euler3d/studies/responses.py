@@ -83,11 +83,14 @@ def history_stride(steps: int) -> int:
 
 def response_run(case, flow, scheme, v, n_per_period, periods) -> dict:
     """One run: its status, cost (wall and CPU time, the flow solver's threads) and four modal
-    histories, every :func:`history_stride`-th step back from the last (the identification is the report's)."""
+    histories, every :func:`history_stride`-th step back from the last (the identification is the report's).
+    A long run notes its progress every two minutes (:func:`benchsuite.progress.step_notes`)."""
+    from benchsuite.progress import step_notes
     from benchsuite.simulate import simulate
 
     t0, c0 = time.perf_counter(), time.process_time()
-    r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods)
+    r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods,
+                 on_step=step_notes(f"{scheme} N = {n_per_period} at V* = {v:g}"))
     steps = len(r.t) - 1
     every = history_stride(steps)
     keep = np.arange(steps % every, steps + 1, every)      # evenly spaced, ending on the last step
