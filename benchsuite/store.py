@@ -104,8 +104,9 @@ def json_safe(obj: Any) -> Any:
 def provenance() -> dict:
     from benchsuite import __version__
 
+    piece = os.environ.get("BENCHSUITE_PIECE")      # the sweep call computing it (benchsuite.sweep.pieces)
     return {"version": __version__, "commit": git_commit(), "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            **machine_info()}
+            **machine_info(), **({"piece": piece} if piece else {})}
 
 
 # -- atomic files ------------------------------------------------------------------------------------

@@ -276,6 +276,64 @@ def test_each_sweep_call_logs_its_plan_against_what_its_units_took(tmp_path, cap
     assert len(report.load(res, "typical-section", "theodorsen").pieces) == 2
 
 
+def test_a_sweep_call_stopped_part_way_is_accounted_from_the_records_it_stored(tmp_path, monkeypatch, capsys):
+    """A call stopped after one unit and two runs of the next search (an interrupt here; a kill leaves
+    the same files) logged its start and no end: its account comes from the records carrying its id,
+    the finished unit against its own estimate, the two runs apart.  The next call resumes the search
+    from its two runs and logs an end of its own."""
+    import json as _json
+    import os as _os
+
+    import benchsuite.store as store_mod
+    from benchsuite.simulate import resolve_case
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep import make_plan
+    from benchsuite.sweep.estimate import plan_sweep
+    from benchsuite.sweep.pieces import PIECE_ENV, pieces
+
+    res, rep = tmp_path / "res", tmp_path / "rep"
+    base = ["sweep", "--case", "typical-section", "--solver", "theodorsen", "--tables", "convergence", "--schemes",
+            "hlm2,ia-rk", "--n-per-period", "40", "--executor", "serial", "--results", str(res), "--reports", str(rep)]
+    assert main(["sweep", "--case", "typical-section", "--solver", "theodorsen", "--tables", "convergence",
+                 "--schemes", "ia-rk", "--n-per-period", "80", "--executor", "serial", "--results", str(res),
+                 "--no-report"]) == ExitCode.OK          # a stored unit, so that the plan has costs to go by
+    store = ResultsStore(res)
+    plan = make_plan(resolve_case("typical-section"), "theodorsen", ["hlm2", "ia-rk"], [40], tables="convergence")
+    before = plan_sweep(plan, store, workers=1)
+    assert len(before.needed) == 2 and all(v > 0 for v in before.per_unit.values())
+    real, searches = store_mod.stored_runs, {}
+
+    def stopping(st, cfg, history=None):
+        cache = real(st, cfg, history)
+
+        def run(v, compute):
+            out = cache(v, compute)
+            searches[cfg["scheme"]] = searches.get(cfg["scheme"], 0) + 1
+            if len(searches) == 2 and searches[cfg["scheme"]] == 2:
+                raise KeyboardInterrupt               # the second search, after its second run
+            return out
+        return run
+
+    monkeypatch.setattr(store_mod, "stored_runs", stopping)
+    assert main(base) == ExitCode.INTERRUPTED
+    assert PIECE_ENV not in _os.environ
+    logged = pieces(store, "typical-section", "theodorsen")
+    first, stopped = logged
+    assert not first.get("stopped") and stopped["stopped"] and stopped["event"] == "end"
+    done = [_json.loads(p.read_text()) for p in res.rglob("flutter/*.json")]
+    mine = [d for d in done if d["meta"].get("piece") == stopped["piece"]]
+    assert len(mine) == 1 and stopped["computed"] == 1 and stopped["partial_runs"] == 2
+    assert stopped["estimated_unit_s"] == pytest.approx(before.per_unit[mine[0]["key"]])
+    assert stopped["unit_s"] == pytest.approx(mine[0]["result"]["unit_wall_time_s"])
+    assert stopped["partial_run_s"] > 0 and stopped["wall_time_s"] >= 0
+    monkeypatch.setattr(store_mod, "stored_runs", real)
+    assert main(base) == ExitCode.OK
+    logged = pieces(store, "typical-section", "theodorsen")
+    assert [bool(p.get("stopped")) for p in logged] == [False, True, False] and logged[-1]["computed"] == 1
+    text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
+    assert "stopped before its end, 2 runs of searches left part way" in text
+
+
 def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, capsys):
     """Pieces of a sweep (a scheme each) then ``--stored-only`` with the whole sweep's arguments: the
     manifest and the reports are the whole sweep's, the units no piece ran shown missing, and nothing

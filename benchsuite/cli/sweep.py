@@ -15,7 +15,7 @@ from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
 from benchsuite.sweep.estimate import plan_sweep
-from benchsuite.sweep.pieces import log_piece, piece_account
+from benchsuite.sweep.pieces import PIECE_ENV, log_piece, new_piece, piece_account, piece_start
 from benchsuite.sweep import DEFAULT_SEARCH, DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
 
 
@@ -91,26 +91,38 @@ def cmd_sweep(args) -> int:
         return ExitCode.OK
     if args.stored_only and args.force:
         raise UsageError("--stored-only computes nothing: it cannot --force a recomputation")
-    executor = (make_executor("serial") if args.stored_only
-                else make_executor(kind, workers=args.workers, scheduler=args.scheduler))  # a bad scheduler: one line
-    if not args.json:
-        err.print(planned.text(workers) if not args.stored_only else
-                  f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
-                  highlight=False)
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    where = (plan["case"]["name"], plan["solver"]["name"])
+    piece = new_piece(started) if planned.needed and not args.stored_only else None
+    before, executor = os.environ.get(PIECE_ENV), None
     try:
+        if piece:                 # the records it stores, and its local workers', say which call stored them
+            os.environ[PIECE_ENV] = piece
+        executor = (make_executor("serial") if args.stored_only
+                    else make_executor(kind, workers=args.workers, scheduler=args.scheduler))  # a bad scheduler: one line
+        if not args.json:
+            err.print(planned.text(workers) if not args.stored_only else
+                      f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
+                      highlight=False)
+        if piece:                 # logged first, so that a call stopped part way still has an account
+            log_piece(store, *where, piece_start(planned, command, workers, started, plan["solver"]["settings"], piece))
         outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
                             warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False),
                             compute=not args.stored_only)
     except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
         err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)
         raise
+    finally:
+        if before is None:
+            os.environ.pop(PIECE_ENV, None)
+        else:
+            os.environ[PIECE_ENV] = before
     executor.shutdown()
     write_manifest(store, outcome, command)
-    if not args.stored_only and outcome.computed:
-        log_piece(store, plan["case"]["name"], plan["solver"]["name"], piece_account(planned, outcome, command, workers,
-                                                                                             started))
+    if piece:
+        log_piece(store, *where, piece_account(planned, outcome, command, workers, started, piece))
     data = report.collect(outcome.analysis, store=store)
     files = [] if args.no_report else report.write_reports(data, reports, command=command)
     summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "

@@ -1,17 +1,30 @@
 """A sweep's pieces: each call of ``benchsuite sweep`` that computed units, its plan's estimate for
 them against what they took, appended to ``<case>/<solver>/pieces.jsonl`` beside the units, so the
-evidence of how far a plan holds stays with what it planned."""
+evidence of how far a plan holds stays with what it planned.
+
+A call logs two lines: ``start`` (its plan's estimate of each unit, before it computes any) and, when
+it ends, its account (``end``).  Every record it stores meanwhile carries its id in its provenance
+(``meta["piece"]``, from ``BENCHSUITE_PIECE``, which its local workers inherit), so a call stopped
+before its end (a kill, a stop of the machine) still has an account: :func:`pieces` rebuilds it from
+the records of that id, the units it finished against their estimates and the runs of the searches it
+left part way."""
 
 from __future__ import annotations
 
 import json
 import os
+import socket
+import uuid
+from datetime import datetime
 from pathlib import Path
 
-from benchsuite.store import _UMASK, ResultsStore, json_safe, provenance
+from benchsuite.store import _UMASK, ResultsStore, config_key, json_safe, provenance, search_key
 from benchsuite.sweep.estimate import SweepPlan
 
-__all__ = ["log_piece", "piece_account", "pieces", "pieces_path"]
+__all__ = ["PIECE_ENV", "log_piece", "new_piece", "piece_account", "piece_start", "pieces", "pieces_path"]
+
+#: the environment variable naming the sweep call whose records a process stores (their ``meta["piece"]``)
+PIECE_ENV = "BENCHSUITE_PIECE"
 
 
 def pieces_path(store: ResultsStore, case: str, solver: str) -> Path:
@@ -34,23 +47,100 @@ def log_piece(store: ResultsStore, case: str, solver: str, piece: dict) -> Path:
 
 def pieces(store: ResultsStore, case: str, solver: str, settings: dict | None = None) -> list[dict]:
     """The logged sweep calls of ``case``/``solver`` (with ``settings``: those of these solver settings
-    only), oldest first; an unreadable line (a piece killed while writing) is left out."""
+    only), oldest first: each call's account, or for a call that logged its start and no end, the
+    account :func:`stopped_account` rebuilds from its records (``stopped: True``).  An unreadable line
+    (a piece killed while writing) is left out."""
     try:
         lines = pieces_path(store, case, solver).read_text().splitlines()
     except OSError:
         return []
-    out = []
+    docs = []
     for line in lines:
         try:
             doc = json.loads(line)
         except json.JSONDecodeError:
             continue
         if isinstance(doc, dict) and (settings is None or doc.get("settings") == settings):
+            docs.append(doc)
+    ended = {d.get("piece") for d in docs if d.get("event", "end") == "end"}
+    out, records = [], None
+    for doc in docs:
+        if doc.get("event", "end") == "end":
             out.append(doc)
+        elif doc.get("piece") not in ended:
+            records = _records(store, case, solver) if records is None else records
+            out.append(stopped_account(doc, records.get(doc.get("piece"), [])))
     return out
 
 
-def piece_account(planned: SweepPlan, outcome, command: str, workers: int, started: str = "") -> dict:
+def _records(store: ResultsStore, case: str, solver: str) -> dict[str, list[dict]]:
+    """The readable records under ``case``/``solver`` that name the sweep call that stored them, by it."""
+    out: dict[str, list[dict]] = {}
+    for path in store.directory(case, solver).glob("*/*.json"):
+        try:
+            doc = json.loads(path.read_text())
+            piece = doc["meta"].get("piece")
+        except (OSError, ValueError, TypeError, KeyError, AttributeError):
+            continue
+        if piece and isinstance(doc.get("result"), dict) and isinstance(doc.get("config"), dict):
+            out.setdefault(piece, []).append(doc)
+    return out
+
+
+def stopped_account(start: dict, records: list[dict]) -> dict:
+    """The account of a call that logged ``start`` and no end, from the ``records`` it stored: the
+    units it finished (their estimates against their own wall times, as :func:`piece_account`), the
+    runs of the searches it left part way (``partial_runs``, their wall time ``partial_run_s``), and
+    its wall time up to the last record it stored (``wall_time_s``)."""
+    estimates = start.get("estimates") or {}
+    units = [d for d in records if d.get("kind", d["config"].get("kind")) != "flutter-run"]
+    finished = {search_key(d["config"]) for d in units}
+    runs = [d for d in records if d.get("kind", d["config"].get("kind")) == "flutter-run"
+            and search_key(d["config"]) not in finished]
+    estimated, took, unplanned, unestimated, failed = 0.0, 0.0, 0, 0, 0
+    for d in units:
+        key = d.get("key") or config_key(d["config"])
+        failed += d["result"].get("status") == "failed"
+        t = d["result"].get("unit_wall_time_s")
+        if key not in estimates:
+            unplanned += 1
+        elif estimates[key] is None or t is None:
+            unestimated += 1
+        else:
+            estimated, took = estimated + float(estimates[key]), took + float(t)
+    last = max((_seconds(d["meta"].get("date")) for d in records), default=None)
+    begun = _seconds(start.get("started"))
+    return {**{k: v for k, v in start.items() if k not in ("estimates", "event")}, "event": "end", "stopped": True,
+            "computed": len(units) - failed, "failed": failed, "unplanned": unplanned, "unestimated": unestimated,
+            "estimated_unit_s": estimated, "unit_s": took, "partial_runs": len(runs),
+            "partial_run_s": sum(float(d["result"].get("wall_time_s") or 0.0) for d in runs),
+            "wall_time_s": None if last is None or begun is None else max(last - begun, 0.0)}
+
+
+def _seconds(stamp) -> float | None:
+    """Seconds since the epoch of a provenance date (``%Y-%m-%dT%H:%M:%S%z``), ``None`` if it is none."""
+    try:
+        return datetime.strptime(stamp, "%Y-%m-%dT%H:%M:%S%z").timestamp() if stamp else None
+    except (TypeError, ValueError):
+        return None
+
+
+def new_piece(started: str) -> str:
+    """A sweep call's id: when it started, on which host, its process, and a random part (two calls
+    of one process may start in one second)."""
+    return f"{started}/{socket.gethostname()}/{os.getpid()}/{uuid.uuid4().hex[:8]}"
+
+
+def piece_start(planned: SweepPlan, command: str, workers: int, started: str, settings: dict, piece: str) -> dict:
+    """The line a sweep call logs before it computes: its plan's estimate of each unit it will compute."""
+    return {"event": "start", "piece": piece, "command": command, "started": started, "provenance": provenance(),
+            "settings": settings, "workers": int(workers), "threads": planned.threads,
+            "planned_units": len(planned.needed),
+            "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
+            "basis": planned.basis, "estimates": dict(planned.per_unit)}
+
+
+def piece_account(planned: SweepPlan, outcome, command: str, workers: int, started: str = "", piece: str = "") -> dict:
     """One sweep call's account, for the store's ``pieces.jsonl`` (:meth:`ResultsStore.log_piece`):
     what its plan estimated for the units it computed against what they took (each unit's own wall
     time, ``unit_wall_time_s``, summed: worker-seconds, so that waiting for units held elsewhere and
@@ -71,7 +161,8 @@ def piece_account(planned: SweepPlan, outcome, command: str, workers: int, start
             continue
         estimated += e
         took += float(t)
-    return {"command": command, "started": started, "provenance": provenance(), "executor": outcome.executor,
+    return {"event": "end", "piece": piece, "command": command, "started": started, "provenance": provenance(),
+            "executor": outcome.executor,
             "settings": outcome.plan["solver"]["settings"], "workers": int(workers),
             "threads": planned.threads, "planned_units": len(planned.needed),
             "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
