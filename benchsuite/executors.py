@@ -93,12 +93,25 @@ def worker_threads(workers: int) -> int:
     return max(1, (os.cpu_count() or 1) // max(1, int(workers)))
 
 
-def _worker_init(parent: tuple[int, str] | None = None, threads: int | None = None) -> None:
+#: the variables a local worker takes from the process that made its pool when the pool starts (the
+#: ``forkserver`` keeps the environment of its own start, which may be an earlier call's): the sweep
+#: call's id its records carry (:mod:`benchsuite.sweep.pieces`)
+PIECE_ENV = "BENCHSUITE_PIECE"
+WORKER_ENV = (PIECE_ENV,)
+
+
+def _worker_init(parent: tuple[int, str] | None = None, threads: int | None = None, env: dict | None = None) -> None:
     """A pool worker's set-up: single-threaded BLAS, its share of the cores for a flow solver's threads
-    (``THREADS_ENV``, unless the user set it), and a watcher that ends the worker once the
+    (``THREADS_ENV``, unless the user set it), the parent's ``WORKER_ENV`` (``env``: set, or unset
+    where ``None``), and a watcher that ends the worker once the
     process that made the pool is gone (a killed sweep must not leave workers computing; with the
     ``forkserver`` method a worker's parent is the fork server, so ``PR_SET_PDEATHSIG`` would not do)."""
     limit_blas_threads(1)
+    for name, value in (env or {}).items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
     if threads is not None:
         os.environ.setdefault(THREADS_ENV, str(int(threads)))
     if parent is not None:
@@ -121,6 +134,11 @@ def _start_time(pid: int) -> str | None:
         return None
     except (OSError, IndexError):
         return _UNKNOWN
+
+
+def process_start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` as :func:`_start_time` reads it (with the pid, one process)."""
+    return _start_time(pid)
 
 
 def _exit_when_gone(pid: int, started: str | None, every_s: float = 1.0) -> None:
@@ -170,7 +188,8 @@ class ProcessExecutor(cf.Executor):
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         me = os.getpid()
         return cf.ProcessPoolExecutor(max_workers=self.n_workers, mp_context=self._ctx, initializer=_worker_init,
-                                      initargs=((me, _start_time(me)), worker_threads(self.n_workers)))
+                                      initargs=((me, _start_time(me)), worker_threads(self.n_workers),
+                                                {name: os.environ.get(name) for name in WORKER_ENV}))
 
     def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> cf.Future:
         return self._pool.submit(fn, *args, **kwargs)

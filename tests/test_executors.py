@@ -76,3 +76,22 @@ def test_process_pool_survives_a_dead_worker():
         assert ex.submit(pow, 2, 3).result(timeout=60) == 8
     finally:
         ex.shutdown()
+
+
+def test_workers_take_the_sweep_calls_id_of_their_pool_not_of_the_fork_server(monkeypatch):
+    """The fork server keeps the environment of its own start; a pool made later in the same process
+    (a second sweep call) must give its workers that call's id, and none where the call has none."""
+    from benchsuite.executors import PIECE_ENV
+
+    seen = []
+    for value in ("call-1", None, "call-3"):
+        if value is None:
+            monkeypatch.delenv(PIECE_ENV, raising=False)
+        else:
+            monkeypatch.setenv(PIECE_ENV, value)
+        ex = ProcessExecutor(1)
+        try:
+            seen.append(ex.submit(os.getenv, PIECE_ENV).result(timeout=60))
+        finally:
+            ex.shutdown()
+    assert seen == ["call-1", None, "call-3"]

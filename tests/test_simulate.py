@@ -116,7 +116,8 @@ def test_no_reference_is_a_clear_error(monkeypatch):
 
 
 def test_step_notes_say_the_pace_and_the_time_left(caplog):
-    """A run's progress notes, on a fake clock: 100 steps of 2 s and 30 pseudo-iterations each,
+    """A run's progress notes, on a fake clock: steps 100 to 1000 (the first call, at step 100, sets
+    the pace's origin) of 2 s and 30 pseudo-iterations each, after 1,000 pseudo-iterations before it,
     noted at most every 120 s; at step 400 of 1000, 600 s after step 100: 2 s a step, 600 steps left,
     so 20 min left."""
     import logging
@@ -129,7 +130,7 @@ def test_step_notes_say_the_pace_and_the_time_left(caplog):
     on_step = step_notes("ca-rk N = 1040", every_s=120.0, clock=lambda: now["t"])
     with caplog.at_level(logging.INFO, logger="benchsuite.progress"):
         for step in range(100, 1001, 10):
-            now["t"], counters.pseudo_iterations = 2.0 * (step - 100), 30 * step
+            now["t"], counters.pseudo_iterations = 2.0 * (step - 100), 30 * step + 1000
             on_step(step, 1000, None, counters)
     lines = [r.getMessage() for r in caplog.records]
     assert len(lines) == 1800 // 120           # one note a 120 s of the 1800 s run after its first call

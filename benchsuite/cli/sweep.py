@@ -15,7 +15,8 @@ from benchsuite.executors import EXECUTORS, make_executor
 from benchsuite.overrides import setup_from_args
 from benchsuite.store import ResultsStore
 from benchsuite.sweep.estimate import plan_sweep
-from benchsuite.sweep.pieces import PIECE_ENV, log_piece, new_piece, piece_account, piece_start
+from benchsuite.sweep.pieces import (PIECE_ENV, close_piece, close_stopped, log_piece, new_piece, piece_account,
+                                     piece_start)
 from benchsuite.sweep import DEFAULT_SEARCH, DEFAULT_STABILITY, PAPER_N, TABLES, make_plan, run_sweep, unit_label, write_manifest
 
 
@@ -94,7 +95,7 @@ def cmd_sweep(args) -> int:
     started = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     where = (plan["case"]["name"], plan["solver"]["name"])
     piece = new_piece(started) if planned.needed and not args.stored_only else None
-    before, executor = os.environ.get(PIECE_ENV), None
+    before, executor, start = os.environ.get(PIECE_ENV), None, None
     try:
         if piece:                 # the records it stores, and its local workers', say which call stored them
             os.environ[PIECE_ENV] = piece
@@ -105,14 +106,20 @@ def cmd_sweep(args) -> int:
                       f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
                       highlight=False)
         if piece:                 # logged first, so that a call stopped part way still has an account
-            log_piece(store, *where, piece_start(planned, command, workers, started, plan["solver"]["settings"], piece))
+            close_stopped(store, *where)       # earlier calls killed part way: their accounts, frozen now
+            start = piece_start(planned, command, workers, started, plan["solver"]["settings"], piece)
+            log_piece(store, *where, start)
         outcome = run_sweep(plan, store, executor, force=args.force, progress=not args.json,
                             warn=lambda m: err.print(f"[yellow]warning:[/] {m}", highlight=False),
                             compute=not args.stored_only)
-    except KeyboardInterrupt:
+    except BaseException as exc:  # noqa: BLE001 - re-raised: the workers stop, the call's account is logged
         if executor is not None:
             executor.shutdown(wait=False, cancel_futures=True)
-        err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)
+        if start is not None:
+            close_piece(store, *where, start, "interrupted" if isinstance(exc, KeyboardInterrupt) else
+                        f"{type(exc).__name__}: {exc}")
+        if isinstance(exc, KeyboardInterrupt):
+            err.print("interrupted: what finished is stored; the same command resumes from it", highlight=False)
         raise
     finally:
         if before is None:
@@ -120,9 +127,9 @@ def cmd_sweep(args) -> int:
         else:
             os.environ[PIECE_ENV] = before
     executor.shutdown()
-    write_manifest(store, outcome, command)
     if piece:
         log_piece(store, *where, piece_account(planned, outcome, command, workers, started, piece))
+    write_manifest(store, outcome, command)
     data = report.collect(outcome.analysis, store=store)
     files = [] if args.no_report else report.write_reports(data, reports, command=command)
     summary = (f"{outcome.reused} of {outcome.total} runs reused, {outcome.computed} computed, "

@@ -177,23 +177,28 @@ def pieces_text(data: SweepData) -> list[str]:
         prov = p.get("provenance") or {}
         est, took = p.get("estimated_unit_s"), p.get("unit_s")
         ratio = f"{took / est:.2f}" if est and took else "—"
-        extra = [f"{p[k]} {k}" for k in ("unplanned", "unestimated") if p.get(k)]
-        stopped = (f"; stopped before its end, {p.get('partial_runs', 0)} runs of searches left part way "
-                   f"({hours(p.get('partial_run_s'))})" if p.get("stopped") else "")
+        extra = [f"{p[k]} {k}" for k in ("failed", "unplanned", "unestimated") if p.get(k)]
+        state = p.get("state")
+        partial = p.get("partial_runs", 0)
+        runs = f"{partial} run{'s' if partial != 1 else ''} of searches left part way ({hours(p.get('partial_run_s'))})"
+        how = {"running": "; running (no end yet)", "unknown": "; no end logged (another host's: running or stopped)",
+               }.get(state, "; stopped before its end" if p.get("stopped") else "")
         body.append([str(p.get("started") or "?"), str(prov.get("hostname", "?")),
                      f"{p.get('workers', '?')} × {p.get('threads', '?')}",
-                     f"{p.get('computed', 0)}" + (f" ({', '.join(extra)})" if extra else "") + stopped,
+                     f"{p.get('computed', 0)}" + (f" ({', '.join(extra)})" if extra else "") + how
+                     + (f", {runs}" if how else ""),
                      hours(est), hours(took), ratio,
-                     hours(p.get("wall_time_s")) + (" (to its last record)" if p.get("stopped") else "")])
+                     hours(p.get("wall_time_s")) + (" (to its last record)" if how and p.get("wall_time_s") is not None
+                                                    else "")])
     return ["## The sweep's pieces: its plan against what it took", "",
-            "Each call of `benchsuite sweep` that computed units (the store's `pieces.jsonl`): its workers × the flow "
+            "Each call of `benchsuite sweep` that set out to compute units (the store's `pieces.jsonl`): its workers × the flow "
             "solver's threads a worker, the units it computed, the plan's estimate for those units and what they "
             "took (each unit's own wall time, summed: worker-seconds, without waiting for units held elsewhere), "
             "their ratio (the plan is asked to be within a factor of 2), and the call's whole wall time. "
             "Units a stability scan added after the plan was printed (`unplanned`) and units the plan could not "
-            "estimate (`unestimated`) are not in the ratio. A call stopped before its end (killed, or the machine "
-            "stopped) is accounted from the records it stored, which carry its id; the runs of the searches it "
-            "left part way are counted apart, as they resume in a later call.", "",
+            "estimate (`unestimated`) are not in the ratio, nor are units that failed. A call stopped before its end "
+            "(interrupted, killed, or the machine stopped) is accounted from the records it stored, which carry its "
+            "id; the runs of the searches it left part way are counted apart, as they resume in a later call.", "",
             markdown_table(["started", "host", "workers × threads", "units computed", "estimated", "took",
                             "took / estimated", "call's wall time"], body), ""]
 

@@ -18,13 +18,14 @@ import uuid
 from datetime import datetime
 from pathlib import Path
 
+from benchsuite.executors import PIECE_ENV, process_start_time
 from benchsuite.store import _UMASK, ResultsStore, config_key, json_safe, provenance, search_key
 from benchsuite.sweep.estimate import SweepPlan
 
-__all__ = ["PIECE_ENV", "log_piece", "new_piece", "piece_account", "piece_start", "pieces", "pieces_path"]
+__all__ = ["PIECE_ENV", "close_piece", "close_stopped", "log_piece", "new_piece", "piece_account", "piece_start",
+           "piece_state", "pieces", "pieces_path"]
 
-#: the environment variable naming the sweep call whose records a process stores (their ``meta["piece"]``)
-PIECE_ENV = "BENCHSUITE_PIECE"
+# PIECE_ENV (benchsuite.executors): the variable naming the sweep call whose records a process stores
 
 
 def pieces_path(store: ResultsStore, case: str, solver: str) -> Path:
@@ -62,15 +63,64 @@ def pieces(store: ResultsStore, case: str, solver: str, settings: dict | None = 
             continue
         if isinstance(doc, dict) and (settings is None or doc.get("settings") == settings):
             docs.append(doc)
-    ended = {d.get("piece") for d in docs if d.get("event", "end") == "end"}
+    starts = {d.get("piece") for d in docs if d.get("event") == "start"}
+    ends = {d["piece"]: d for d in docs if d.get("event", "end") == "end" and d.get("piece") in starts}
     out, records = [], None
     for doc in docs:
-        if doc.get("event", "end") == "end":
-            out.append(doc)
-        elif doc.get("piece") not in ended:
+        if doc.get("event") != "start":
+            if doc.get("piece") not in starts:  # a call's account without its start (a line from before starts)
+                out.append(doc)
+        elif doc["piece"] in ends:            # in the place of its start
+            out.append(ends[doc["piece"]])
+        else:
             records = _records(store, case, solver) if records is None else records
-            out.append(stopped_account(doc, records.get(doc.get("piece"), [])))
+            state = piece_state(doc)
+            out.append(dict(stopped_account(doc, records.get(doc["piece"], [])), state=state,
+                            stopped=state != "running"))
     return out
+
+
+def piece_state(start: dict) -> str:
+    """Whether the call that logged ``start`` and no end yet is ``running`` (its process, on this host,
+    is alive), ``stopped`` (it is gone: killed) or ``unknown`` (another host's)."""
+    proc = start.get("process") or {}
+    if proc.get("host") != socket.gethostname() or not proc.get("pid"):
+        return "unknown"
+    now = process_start_time(int(proc["pid"]))
+    if now == "unknown":
+        return "unknown"
+    return "running" if now is not None and now == proc.get("started") else "stopped"
+
+
+def close_piece(store: ResultsStore, case: str, solver: str, start: dict, why: str) -> dict:
+    """Log the account of a call that logged ``start`` and ends without its own account (it raised,
+    was interrupted, or was killed and found so by a later call: ``why``), rebuilt from its records
+    now, so that later calls that store over its units do not change it."""
+    doc = dict(stopped_account(start, _records(store, case, solver).get(start["piece"], [])), state="stopped",
+               why=why)
+    log_piece(store, case, solver, doc)
+    return doc
+
+
+def close_stopped(store: ResultsStore, case: str, solver: str) -> int:
+    """Close (:func:`close_piece`) every call of this store's ``case``/``solver`` that logged a start
+    and no end and whose process is gone; how many."""
+    try:
+        lines = pieces_path(store, case, solver).read_text().splitlines()
+    except OSError:
+        return 0
+    docs = []
+    for line in lines:
+        try:
+            docs.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    ended = {d.get("piece") for d in docs if isinstance(d, dict) and d.get("event", "end") == "end"}
+    dead = [d for d in docs if isinstance(d, dict) and d.get("event") == "start" and d.get("piece") not in ended
+            and piece_state(d) == "stopped"]
+    for d in dead:
+        close_piece(store, case, solver, d, "its process was gone when a later call started")
+    return len(dead)
 
 
 def _records(store: ResultsStore, case: str, solver: str) -> dict[str, list[dict]]:
@@ -100,7 +150,9 @@ def stopped_account(start: dict, records: list[dict]) -> dict:
     estimated, took, unplanned, unestimated, failed = 0.0, 0.0, 0, 0, 0
     for d in units:
         key = d.get("key") or config_key(d["config"])
-        failed += d["result"].get("status") == "failed"
+        if d["result"].get("status") == "failed":
+            failed += 1
+            continue
         t = d["result"].get("unit_wall_time_s")
         if key not in estimates:
             unplanned += 1
@@ -108,7 +160,7 @@ def stopped_account(start: dict, records: list[dict]) -> dict:
             unestimated += 1
         else:
             estimated, took = estimated + float(estimates[key]), took + float(t)
-    last = max((_seconds(d["meta"].get("date")) for d in records), default=None)
+    last = max((x for x in (_seconds(d["meta"].get("date")) for d in records) if x is not None), default=None)
     begun = _seconds(start.get("started"))
     return {**{k: v for k, v in start.items() if k not in ("estimates", "event")}, "event": "end", "stopped": True,
             "computed": len(units) - failed, "failed": failed, "unplanned": unplanned, "unestimated": unestimated,
@@ -134,6 +186,7 @@ def new_piece(started: str) -> str:
 def piece_start(planned: SweepPlan, command: str, workers: int, started: str, settings: dict, piece: str) -> dict:
     """The line a sweep call logs before it computes: its plan's estimate of each unit it will compute."""
     return {"event": "start", "piece": piece, "command": command, "started": started, "provenance": provenance(),
+            "process": {"host": socket.gethostname(), "pid": os.getpid(), "started": process_start_time(os.getpid())},
             "settings": settings, "workers": int(workers), "threads": planned.threads,
             "planned_units": len(planned.needed),
             "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
