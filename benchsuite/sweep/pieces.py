@@ -51,18 +51,7 @@ def pieces(store: ResultsStore, case: str, solver: str, settings: dict | None = 
     only), oldest first: each call's account, or for a call that logged its start and no end, the
     account :func:`stopped_account` rebuilds from its records (``stopped: True``).  An unreadable line
     (a piece killed while writing) is left out."""
-    try:
-        lines = pieces_path(store, case, solver).read_text().splitlines()
-    except OSError:
-        return []
-    docs = []
-    for line in lines:
-        try:
-            doc = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        if isinstance(doc, dict) and (settings is None or doc.get("settings") == settings):
-            docs.append(doc)
+    docs = [d for d in _lines(store, case, solver) if settings is None or d.get("settings") == settings]
     starts = {d.get("piece") for d in docs if d.get("event") == "start"}
     ends = {d["piece"]: d for d in docs if d.get("event", "end") == "end" and d.get("piece") in starts}
     out, records = [], None
@@ -105,22 +94,29 @@ def close_piece(store: ResultsStore, case: str, solver: str, start: dict, why: s
 def close_stopped(store: ResultsStore, case: str, solver: str) -> int:
     """Close (:func:`close_piece`) every call of this store's ``case``/``solver`` that logged a start
     and no end and whose process is gone; how many."""
-    try:
-        lines = pieces_path(store, case, solver).read_text().splitlines()
-    except OSError:
-        return 0
-    docs = []
-    for line in lines:
-        try:
-            docs.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    ended = {d.get("piece") for d in docs if isinstance(d, dict) and d.get("event", "end") == "end"}
-    dead = [d for d in docs if isinstance(d, dict) and d.get("event") == "start" and d.get("piece") not in ended
-            and piece_state(d) == "stopped"]
+    docs = _lines(store, case, solver)
+    ended = {d.get("piece") for d in docs if d.get("event", "end") == "end"}
+    dead = [d for d in docs if d.get("event") == "start" and d.get("piece") not in ended and piece_state(d) == "stopped"]
     for d in dead:
         close_piece(store, case, solver, d, "its process was gone when a later call started")
     return len(dead)
+
+
+def _lines(store: ResultsStore, case: str, solver: str) -> list[dict]:
+    """The readable lines of the log (one a piece killed while writing it is left out)."""
+    try:
+        lines = pieces_path(store, case, solver).read_text().splitlines()
+    except OSError:
+        return []
+    out = []
+    for line in lines:
+        try:
+            doc = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(doc, dict):
+            out.append(doc)
+    return out
 
 
 def _records(store: ResultsStore, case: str, solver: str) -> dict[str, list[dict]]:
