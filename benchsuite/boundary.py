@@ -20,6 +20,7 @@ from typing import Callable
 
 from benchsuite.api import Case
 from benchsuite.errors import SettingsError
+from benchsuite.resume import run_checkpoint
 from benchsuite.study import StudyContext
 
 __all__ = ["SEARCH", "BoundaryPoint", "point_case", "runs_wall_time", "search_boundary", "search_name"]
@@ -99,7 +100,8 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
                              xtol=xtol, on_run=lambda x: ctx.progress(
                                  f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
                              run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)},
-                                                               lambda: _without_response(run())))
+                                                               lambda: _without_response(run(run_checkpoint(
+                                                                   "flutter-run", {**cfg, "vstar": float(v)})))))
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})),

@@ -217,7 +217,7 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
         lead it to the same speeds again (the search is deterministic given its runs).  ``compute()``
         returns :func:`run_summary`'s keys, ``period`` and the run's
         :class:`~benchsuite.simulate.Response` under ``_response`` (for a cache that keeps more of it;
-        never stored as it is).
+        never stored as it is); ``compute(checkpoint)`` runs it resumable (:mod:`benchsuite.resume`).
 
     Returns
     -------
@@ -241,13 +241,14 @@ def flutter_search(case, flow: FlowSolver, scheme, n_per_period: int, periods: f
         if v in memo:
             return memo[v]
 
-        def compute() -> dict:
+        def compute(checkpoint=None) -> dict:   # checkpoint: where a run cache lets the run resume
             c0 = time.process_time()
             resp = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods, q0=q0,
-                            qdot0=qdot0, registry=registry, divergence_factor=divergence_factor)
+                            qdot0=qdot0, registry=registry, divergence_factor=divergence_factor, checkpoint=checkpoint)
             if not runs:
                 first.append(resp)
-            return dict(run_summary(resp, time.process_time() - c0), period=resp.period, _response=resp)
+            cpu = time.process_time() - c0 + getattr(resp, "extra", {}).get("earlier_cpu_s", 0.0)
+            return dict(run_summary(resp, cpu), period=resp.period, _response=resp)
 
         got = compute() if run_cache is None else run_cache(v, compute)
         period = got["period"]

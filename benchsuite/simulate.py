@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from benchsuite.api import BenchsuiteError, Case, FlowSolver, RunSetup
 from benchsuite.plugins import Registry, default_registry
+from benchsuite.resume import RunCheckpoint
 from benchsuite.structure import Structure, initial_state, structure_from_case
 
 DIVERGENCE_FACTOR = 1.0e4
@@ -197,7 +198,8 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
              q0=None, qdot0=None, *, solver_settings: dict | None = None, registry: Registry | None = None,
              divergence_factor: float = DIVERGENCE_FACTOR,
              progress: Callable[[int, int], None] | None = None,
-             on_step: Callable[[int, int, NDArray, Any], None] | None = None) -> Response:
+             on_step: Callable[[int, int, NDArray, Any], None] | None = None,
+             checkpoint: RunCheckpoint | None = None) -> Response:
     """Run one coupled simulation; a run that blows up stops early with status ``diverged``.
 
     Parameters
@@ -221,6 +223,10 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     on_step : callable, optional
         ``on_step(step, total, E, counters)`` at the same steps, with the structural state
         ``E = [q, q']`` and the flow's counters (fluid solves, pseudo-iterations) so far.
+    checkpoint : RunCheckpoint, optional
+        Where the run saves its state every few minutes and, where a save of the same run exists,
+        goes on from it (:mod:`benchsuite.resume`); the response is the uninterrupted run's, its
+        work and times those of every part (``extra["resumed_at_step"]``: where this part began).
     """
     registry = registry or default_registry()
     case = resolve_case(case, registry)
@@ -244,7 +250,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     nsteps = int(round(periods * n_per_period))
     n = structure.n_dof
 
-    c0 = (flow.counters.fluid_solves, flow.counters.pseudo_iterations, flow.counters.wall_time_s)
+    c0 = _work(flow)
     wall0 = time.perf_counter()
     status, reason = "ok", ""
     t = np.arange(nsteps + 1) * dt
@@ -258,7 +264,11 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     limit = divergence_factor * max(float(np.max(np.abs(E[0]))), 1e-300)
     last = nsteps
     every = max(nsteps // 100, 1)
-    for k in range(1, nsteps + 1):
+    before = checkpoint.resume(flow, sch, E, F) if checkpoint is not None else None
+    if before is not None:                    # the work of the earlier parts counts as this run's
+        c0 = tuple(now - done for now, done in zip(_work(flow), before["counters"]))
+    cpu0 = time.process_time()
+    for k in range(1 if before is None else before["step"] + 1, nsteps + 1):
         try:
             sch.step()
         except BenchsuiteError as exc:       # a flow solver that fails (negative pressure, no convergence)
@@ -276,8 +286,14 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
                 progress(k, nsteps)
             if on_step is not None:
                 on_step(k, nsteps, e, flow.counters)
-    wall = time.perf_counter() - wall0
-    c1 = (flow.counters.fluid_solves, flow.counters.pseudo_iterations, flow.counters.wall_time_s)
+        if checkpoint is not None and checkpoint.due(k):
+            earlier = (0.0, 0.0) if before is None else (before["wall"], before["cpu"])
+            checkpoint.save_run(k, flow, sch, E, F, tuple(a - b for a, b in zip(_work(flow), c0)),
+                                time.perf_counter() - wall0 + earlier[0], time.process_time() - cpu0 + earlier[1])
+    if checkpoint is not None:
+        checkpoint.clear()
+    wall = time.perf_counter() - wall0 + (0.0 if before is None else before["wall"])
+    c1 = _work(flow)
     sl = slice(0, last + 1)
     return Response(
         case=case.name, solver=flow.name, scheme=scheme_cls.name, vstar=vstar, n_per_period=n_per_period,
@@ -285,7 +301,14 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         fluid_solves=c1[0] - c0[0], startup_fluid_solves=sch.startup_fluid_solves,
         pseudo_iterations=c1[1] - c0[1], wall_time_s=wall, fluid_wall_time_s=c1[2] - c0[2],
         threads=int(flow.threads()), dof_names=structure.dof_names, channel_weights=channel_weights(structure),
+        extra={} if before is None else {"resumed_at_step": int(before["step"]), "earlier_wall_s": float(before["wall"]),
+                                         "earlier_cpu_s": float(before["cpu"])},
     )
+
+
+def _work(flow: FlowSolver) -> tuple:
+    """The flow solver's work counters: fluid solves, pseudo-iterations, fluid seconds."""
+    return (flow.counters.fluid_solves, flow.counters.pseudo_iterations, flow.counters.wall_time_s)
 
 
 def channel_weights(structure: Structure) -> tuple | None:

@@ -21,7 +21,7 @@ LAYERS = {
     "core": {"__init__", "errors", "settings_spec", "api", "structure", "plugins", "hookspecs", "config", "startup", "study",
              "provenance", "progress"},
     "runs": {"simulate", "analysis", "flutter", "search_runs", "boundary", "verification", "overrides", "convergence",
-             "linear_stability", "pencil"},
+             "linear_stability", "pencil", "resume"},
     "harness": {"sweep", "store", "executors", "report", "validate"},
     "cli": {"cli"},
 }

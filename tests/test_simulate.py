@@ -136,3 +136,34 @@ def test_step_notes_say_the_pace_and_the_time_left(caplog):
     assert len(lines) == 1800 // 120           # one note a 120 s of the 1800 s run after its first call
     assert "step 400/1000 (40 %)" in lines[4] and "30.0 pseudo-iterations a step" in lines[4]
     assert lines[4].endswith("10 min, about 20 min left")
+
+
+@pytest.mark.parametrize("scheme", ["hlm4", "ia-rk", "ialm2"])
+def test_a_run_stopped_part_way_resumes_from_its_checkpoint_bit_for_bit(tmp_path, scheme):
+    """A run stopped after its save at step 60 (here by an exception from ``on_step``, as a kill
+    would leave the file), then started again with the same checkpoint, gives the uninterrupted
+    run's histories bit for bit and the whole run's work; the file goes when the run ends.  A
+    checkpoint of another key is not resumed."""
+    from benchsuite.resume import RunCheckpoint
+
+    args = dict(vstar=0.45, n_per_period=40, periods=3)
+    whole = simulate("typical-section", "theodorsen", scheme, **args)
+
+    class Stop(Exception):
+        pass
+
+    def stop_at_70(k, total, e, counters):
+        if k >= 70:
+            raise Stop
+
+    path = tmp_path / "run.pkl"
+    with pytest.raises(Stop):
+        simulate("typical-section", "theodorsen", scheme, **args, on_step=stop_at_70,
+                 checkpoint=RunCheckpoint(path, "run-a", every_steps=60))
+    assert path.exists()
+    assert RunCheckpoint(path, "run-b").load() is None               # another run's key: not this run's state
+    part = simulate("typical-section", "theodorsen", scheme, **args, checkpoint=RunCheckpoint(path, "run-a", every_steps=60))
+    assert part.extra["resumed_at_step"] == 60 and not path.exists()
+    np.testing.assert_array_equal(part.q, whole.q)
+    np.testing.assert_array_equal(part.F, whole.F)
+    assert part.fluid_solves == whole.fluid_solves

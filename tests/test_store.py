@@ -208,3 +208,37 @@ def test_a_filesystem_without_locks_is_said_and_claims_nothing(tmp_path, monkeyp
     second = store.claim(cfg)
     assert first is not None and second is not None and first.fd is None
     assert store.claim_holder(cfg) is None
+
+
+def test_a_search_run_stopped_part_way_goes_on_from_its_save(tmp_path, monkeypatch):
+    """A flutter search's run (through the store's run cache, as a sweep's worker runs it) stopped at
+    step 50 leaves its save in the cache; the same run asked again goes on from it (not from step 0)
+    and stores the summary of the uninterrupted run; the save is gone once the run is stored."""
+    from benchsuite.flutter import run_summary
+    from benchsuite.simulate import simulate
+    from benchsuite.store import stored_runs
+
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("BENCHSUITE_CHECKPOINT_S", "0")                 # a save after every step
+    args = dict(vstar=0.45, n_per_period=40, periods=3)
+    whole = simulate("typical-section", "theodorsen", "hlm4", **args)
+    store = ResultsStore(tmp_path / "res")
+    cache = stored_runs(store, {"case": {"name": "typical-section"}, "solver": {"name": "theodorsen"}, "scheme": "hlm4",
+                                "n_per_period": 40, "periods": 3})
+    parts = []
+
+    def compute(checkpoint=None, stop=None):
+        def halt(k, total, e, counters):
+            if k == stop:
+                raise KeyboardInterrupt
+        r = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=checkpoint, on_step=halt)
+        parts.append(r.extra.get("resumed_at_step", 0))
+        return dict(run_summary(r, 0.0), period=r.period)
+
+    with pytest.raises(KeyboardInterrupt):
+        cache(0.45, lambda checkpoint=None: compute(checkpoint, stop=50))
+    assert len(list((tmp_path / "cache" / "runs").glob("flutter-run-*.pkl"))) == 1
+    got = cache(0.45, compute)
+    assert parts == [49]
+    assert got["growth_rate"] == run_summary(whole, 0.0)["growth_rate"] and got["steps"] == 120
+    assert not list((tmp_path / "cache" / "runs").glob("*.pkl"))

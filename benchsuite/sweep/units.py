@@ -147,15 +147,19 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None, case_sou
         elif config["kind"] == "stability":
             from benchsuite.simulate import simulate
 
+            from benchsuite.resume import run_checkpoint
+
             c1 = time.process_time()
             resp = simulate(case, flow, scheme_cls, vstar=config["vstar"], n_per_period=config["n_per_period"],
                             periods=config["periods"], q0=q0, qdot0=qd0, registry=reg,
-                            divergence_factor=config["divergence_factor"])
-            res = run_summary(resp, time.process_time() - c1)
+                            divergence_factor=config["divergence_factor"],
+                            checkpoint=run_checkpoint("stability", config))   # a killed run goes on from its save
+            res = run_summary(resp, time.process_time() - c1 + getattr(resp, "extra", {}).get("earlier_cpu_s", 0.0))
         else:
             raise BenchsuiteError(f"unknown unit kind {config['kind']!r}")
         res.update(scheme_info=_scheme_info(scheme_cls), dof_names=list(resp.dof_names), dt=resp.dt,
-                   period=resp.period, unit_wall_time_s=time.perf_counter() - t0,
+                   period=resp.period, unit_wall_time_s=time.perf_counter() - t0 + (
+                       getattr(resp, "extra", {}).get("earlier_wall_s", 0.0) if config["kind"] == "stability" else 0.0),
                    unit_cpu_time_s=time.process_time() - c0, worker_pid=os.getpid())
         return {"result": res, "arrays": arrays if arrays is not None else _history(resp, config["history_samples_per_period"])}
     except Exception as exc:  # noqa: BLE001 - a run that raises is a recorded failure, not the sweep's end

@@ -220,3 +220,29 @@ def test_a_step_that_reaches_the_pseudo_iteration_cap_is_a_warning_once_a_run(re
         small.advance(np.array([0.002, 0.001, 0.0, 0.0]), np.zeros(4))
     assert not [r for r in caplog.records if "pseudo-iterations" in r.getMessage()]
     assert small.step_log[0][0] < 300 and small.step_log[0][1] <= 1e-2
+
+
+def test_a_coupled_run_resumes_in_a_fresh_solver_bit_for_bit(registry, case, tmp_path):
+    """A coupled HLM4 run of 12 steps stopped after its save at step 6 goes on in a new solver
+    instance (as a later process would: the state comes from the pickled checkpoint) and ends where
+    the uninterrupted run does, bit for bit (benchsuite.resume)."""
+    from benchsuite.resume import RunCheckpoint
+    from benchsuite.simulate import simulate
+
+    args = dict(vstar=0.37, n_per_period=N_PER_PERIOD, periods=12 / N_PER_PERIOD,
+                q0=np.array([0.002, 0.0, 0.0, 0.0]), qdot0=np.zeros(4))
+    whole = simulate(case, _solver(registry, case), "hlm4", **args)
+
+    def stop(k, total, e, counters):
+        if k == 8:
+            raise KeyboardInterrupt
+
+    path = tmp_path / "run.pkl"
+    with pytest.raises(KeyboardInterrupt):
+        simulate(case, _solver(registry, case), "hlm4", **args, on_step=stop,
+                 checkpoint=RunCheckpoint(path, "k", every_steps=6))
+    part = simulate(case, _solver(registry, case), "hlm4", **args, checkpoint=RunCheckpoint(path, "k", every_steps=6))
+    assert part.extra["resumed_at_step"] == 6 and not path.exists()
+    np.testing.assert_array_equal(part.q, whole.q)
+    np.testing.assert_array_equal(part.F, whole.F)
+    assert part.fluid_solves == whole.fluid_solves and part.pseudo_iterations == whole.pseudo_iterations

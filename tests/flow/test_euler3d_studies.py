@@ -38,11 +38,11 @@ def test_a_long_run_keeps_every_k_th_step_of_its_history_and_its_last(monkeypatc
 
     stop = {}
 
-    def fake(case, flow, scheme, vstar, n_per_period, periods):
+    def fake(case, flow, scheme, vstar, n_per_period, periods, **_):
         t = np.linspace(0.0, 8 * 2 * math.pi / 0.4, 8 * n_per_period + 1)[:stop.get("at")]
         q = np.exp(0.01 * t)[:, None] * np.cos(0.4 * t[:, None] + np.arange(4)[None, :])
         return types.SimpleNamespace(t=t, q=q, status="ok", reason="", fluid_solves=len(t) - 1,
-                                     pseudo_iterations=0, threads=2)
+                                     pseudo_iterations=0, threads=2, extra={}, wall_time_s=0.0)
 
     monkeypatch.setattr(sim, "simulate", fake)
     flow = types.SimpleNamespace(settings={"mesh": "coarse"})
@@ -195,7 +195,7 @@ def test_the_schemes_study_compares_each_run_with_the_reference(tmp_path, monkey
     from benchsuite.validate import run_study
     from benchsuite_plugins.flow.euler3d.studies import responses
 
-    def fake(case, flow, scheme, v, n, periods):
+    def fake(case, flow, scheme, v, n, periods, **_):
         w = case.flutter_frequency
         t = np.arange(int(periods * n) + 1) * (2 * np.pi / w / n)
         q1 = 0.01 * np.exp(-0.004 * t) * np.cos(w * t + (0.05 if scheme == "ia-rk" else 0.0))
@@ -237,7 +237,7 @@ def test_the_near_flutter_runs_are_fractions_of_the_root_drawn_as_fig9(tmp_path,
     from benchsuite.validate import run_study
     from benchsuite_plugins.flow.euler3d.studies import responses
 
-    def fake_run(case, flow, scheme, v, n, periods):
+    def fake_run(case, flow, scheme, v, n, periods, **_):
         t = np.arange(401) * (2 * np.pi / case.flutter_frequency / n)
         q1 = 0.01 * np.exp(0.2 * (v - 0.3846) * t) * np.cos(0.42 * t)
         return dict(vstar=float(v), status="ok", reason="", steps=400, fluid_solves=400, pseudo_iterations=1,

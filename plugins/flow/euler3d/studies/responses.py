@@ -81,22 +81,28 @@ def history_stride(steps: int) -> int:
     return max(1, math.ceil(steps / MAX_SAMPLES))
 
 
-def response_run(case, flow, scheme, v, n_per_period, periods) -> dict:
+def response_run(case, flow, scheme, v, n_per_period, periods, config: dict | None = None) -> dict:
     """One run: its status, cost (wall and CPU time, the flow solver's threads) and four modal
     histories, every :func:`history_stride`-th step back from the last (the identification is the report's).
-    A long run notes its progress every two minutes (:func:`benchsuite.progress.step_notes`)."""
+    A long run notes its progress every two minutes (:func:`benchsuite.progress.step_notes`) and,
+    given its unit's ``config``, saves its state every ten minutes to the cache, so that a run stopped
+    part way goes on from there when the study is run again (:mod:`benchsuite.resume`)."""
     from benchsuite.progress import step_notes
+    from benchsuite.resume import run_checkpoint
     from benchsuite.simulate import simulate
 
     t0, c0 = time.perf_counter(), time.process_time()
     r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods,
-                 on_step=step_notes(f"{scheme} N = {n_per_period} at V* = {v:g}"))
+                 on_step=step_notes(f"{scheme} N = {n_per_period} at V* = {v:g}"),
+                 checkpoint=None if config is None else run_checkpoint("response-3d", config))
+    earlier = r.extra.get("earlier_cpu_s", 0.0)
     steps = len(r.t) - 1
     every = history_stride(steps)
     keep = np.arange(steps % every, steps + 1, every)      # evenly spaced, ending on the last step
     return dict(vstar=float(v), status=r.status, reason=r.reason, steps=steps,
                 fluid_solves=int(r.fluid_solves), pseudo_iterations=int(r.pseudo_iterations),
-                wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0, threads=int(r.threads),
+                wall_time_s=time.perf_counter() - t0 + r.extra.get("earlier_wall_s", 0.0),
+                cpu_time_s=time.process_time() - c0 + earlier, threads=int(r.threads),
                 mesh=flow.settings["mesh"], history_every=every, t=[float(x) for x in r.t[keep]],
                 q=[[float(x) for x in row] for row in r.q[keep].T])
 
@@ -171,17 +177,17 @@ def run(ctx: StudyContext) -> dict:
     scheme, n_per_period, periods = o["scheme"], int(o["n_per_period"]), float(o["periods"])
     flows: list = []
 
-    def response(v: float) -> dict:
+    def response(v: float, cfg: dict) -> dict:
         if not flows:
             flows.append(make_solver(case, "euler3d"))
-        return response_run(case, flows[0], scheme, v, n_per_period, periods)
+        return response_run(case, flows[0], scheme, v, n_per_period, periods, config=cfg)
 
     wide = floats(o["vstars"], "vstars")
     near = near_vstars(o["near"], float(o["vf"]))
     runs = []
     for v in wide + [v for _, v in near if v not in wide]:
-        rec = ctx.unit("response-3d", response_unit_config(case, scheme, v, n_per_period, periods),
-                       lambda v=v: response(v))
+        cfg = response_unit_config(case, scheme, v, n_per_period, periods)
+        rec = ctx.unit("response-3d", cfg, lambda v=v, cfg=cfg: response(v, cfg))
         runs.append(rec)
         ctx.progress(f"V* = {v:g}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
                      f"{' (stored)' if rec['reused'] else ''}")

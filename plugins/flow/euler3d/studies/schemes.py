@@ -96,12 +96,14 @@ def run(ctx: StudyContext) -> dict:
     flows: list = []
 
     def one(scheme: str, n: int) -> dict:
+        cfg = response_unit_config(case, scheme, vstar, n, periods)
+
         def compute() -> dict:
             if not flows:
                 flows.append(make_solver(case, "euler3d"))
-            return response_run(case, flows[0], scheme, vstar, n, periods)
+            return response_run(case, flows[0], scheme, vstar, n, periods, config=cfg)
 
-        rec = ctx.unit("response-3d", response_unit_config(case, scheme, vstar, n, periods), compute)
+        rec = ctx.unit("response-3d", cfg, compute)
         ctx.progress(f"{scheme} N = {n}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
                      f"{' (stored)' if rec['reused'] else ''}")
         return dict(rec, scheme=scheme, n_per_period=n)
