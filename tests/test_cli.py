@@ -358,3 +358,19 @@ def test_sweep_stored_only_reports_the_whole_sweep_from_its_pieces(tmp_path, cap
     text = (rep / "typical-section" / "theodorsen" / "report.md").read_text()
     assert "missing" in text and "the same command without `--stored-only` computes them" in text
     assert main([*base, "--stored-only", "--force"]) == ExitCode.USAGE_ERROR
+
+
+def test_a_sweep_writing_to_a_log_says_each_run_of_a_search_as_it_ends(tmp_path, capsys):
+    """Where stderr is not a terminal (a log), each run of a flutter search prints a line as it ends
+    (a unit of an hour says something before its end); the runs' lines count the unit's runs."""
+    import json as _json
+
+    res = tmp_path / "res"
+    assert main(["sweep", "--case", "typical-section", "--solver", "theodorsen", "--tables", "convergence",
+                 "--schemes", "hlm2", "--n-per-period", "40", "--executor", "serial", "--results", str(res),
+                 "--no-report"]) == ExitCode.OK
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if "flutter hlm2 N=40: run at V* = " in x]
+    unit = _json.loads(next(res.rglob("flutter/*.json")).read_text())
+    assert len(lines) == unit["result"]["n_runs"] >= 3
+    assert f"{unit['result']['runs'][0]['vstar']:.6g}" in lines[0]

@@ -274,9 +274,10 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     def submit(key: str) -> None:
         import functools
 
-        fn = functools.partial(execute_unit, runs=runs, case_source=plan.get("case_source"))
+        fn = functools.partial(execute_unit, runs=runs, case_source=plan.get("case_source"), notes=bar.lines)
         if getattr(executor, "kind", "") == "serial" and registry is not default_registry():
-            fn = functools.partial(execute_unit, registry=registry, runs=runs, case_source=plan.get("case_source"))
+            fn = functools.partial(execute_unit, registry=registry, runs=runs, case_source=plan.get("case_source"),
+                                   notes=bar.lines)
         try:
             fut = executor.submit(fn, configs[key])
         except BrokenProcessPool:           # it broke between two submissions

@@ -13,6 +13,7 @@ import json
 import logging
 import math
 import os
+import sys
 import threading
 import time
 import traceback
@@ -56,7 +57,8 @@ def _scheme_info(cls) -> dict:
             "history": cls.history, "min_steps_per_period": cls.min_steps_per_period}
 
 
-def execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None) -> dict:
+def execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None,
+                 notes: bool = False) -> dict:
     """Compute one unit; never raises for a failing run: returns ``{"failed": True, "error": ...}`` instead.
 
     Returns ``{"result": dict, "arrays": dict}`` for a unit that ran (a run that diverges is a result).
@@ -64,10 +66,12 @@ def execute_unit(config: dict, registry=None, runs: str | None = None, case_sour
     each run there as it finishes (kind ``flutter-run``: the unit's configuration and the run's ``vstar``,
     its summary and its history), so a search stopped part way resumes from its runs.  ``case_source``:
     the case file, where the registry has no case of that name (:func:`~benchsuite.sweep.plan.case_from_config`).
+    ``notes``: a flutter search prints a line on stderr as each of its runs ends (a sweep writing to a
+    log, where a unit of an hour would otherwise say nothing until its end).
     """
     limit_blas_threads(1)
     with _captured_warnings() as warnings:
-        out = _execute_unit(config, registry, runs, case_source)
+        out = _execute_unit(config, registry, runs, case_source, notes)
     if warnings:
         out["warnings"] = warnings
     return out
@@ -118,7 +122,19 @@ def _run_store(config: dict, runs: str):
     return stored_runs(store, config, lambda resp: _history(resp, samples)), first
 
 
-def _execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None) -> dict:
+def _run_note(config: dict):
+    """A search's ``on_run``: one line on stderr a finished run (:func:`execute_unit`'s ``notes``)."""
+    label = unit_label(config)
+
+    def note(run) -> None:
+        print(f"{time.strftime('%H:%M:%S')}   {label}: run at V* = {run.vstar:.6g}: {run.status}, growth "
+              f"{run.growth_rate:+.4g}, {run.wall_time_s:.0f} s", file=sys.stderr, flush=True)
+
+    return note
+
+
+def _execute_unit(config: dict, registry=None, runs: str | None = None, case_source: str | None = None,
+                  notes: bool = False) -> dict:
     from benchsuite.plugins import default_registry
     from benchsuite.simulate import flutter_frequency
 
@@ -140,7 +156,8 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None, case_sou
                                         step=s["step"], grow=s["grow"], vmin_factor=s["vmin_factor"],
                                         vmax_factor=s["vmax_factor"], xtol=s["xtol"], max_iter=s["max_iter"],
                                         q0=q0, qdot0=qd0, divergence_factor=config["divergence_factor"],
-                                        omega_ref=flutter_frequency(case, flow), registry=reg, run_cache=run_cache)
+                                        omega_ref=flutter_frequency(case, flow), registry=reg, run_cache=run_cache,
+                                        on_run=_run_note(config) if notes else None)
             res, resp = found.as_dict(), first
             if resp is None:  # the first run came from the run store
                 resp, arrays = stored_first(found.runs[0]["vstar"])
