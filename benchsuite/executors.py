@@ -203,7 +203,16 @@ class ProcessExecutor(cf.Executor):
         self._pool = self._new_pool()
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """As the standard pool's; with ``wait=False`` and ``cancel_futures`` (an interrupted sweep) the
+        workers are ended too: a unit running in one would go on to its end (an hour, for a 3D
+        search), and the interpreter's exit waits for it.  A run it leaves goes on from its last save
+        (:mod:`benchsuite.resume`) when the sweep is started again."""
+        running = getattr(self._pool, "_processes", None) or {}    # the standard pool's own record of its workers
+        procs = list(running.values()) if cancel_futures and not wait else []
         self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
 
     def describe(self) -> str:
         return f"process ({self.n_workers} local workers)"

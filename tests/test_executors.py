@@ -95,3 +95,20 @@ def test_workers_take_the_sweep_calls_id_of_their_pool_not_of_the_fork_server(mo
         finally:
             ex.shutdown()
     assert seen == ["call-1", None, "call-3"]
+
+
+def test_an_interrupted_pool_ends_its_running_workers():
+    """``shutdown(wait=False, cancel_futures=True)`` (what an interrupted sweep calls) ends a worker
+    that is running a unit; the standard pool would leave it running, and the interpreter's exit
+    would wait for it (a 3D unit: an hour)."""
+    ex = ProcessExecutor(1)
+    ex.submit(time.sleep, 120)
+    t0 = time.perf_counter()
+    while not ex._pool._processes and time.perf_counter() - t0 < 30:
+        time.sleep(0.05)
+    procs = list(ex._pool._processes.values())
+    time.sleep(0.5)              # the sleep is running
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.join(timeout=10)
+        assert not proc.is_alive()
