@@ -17,15 +17,17 @@ state is megabytes, and a checkpoint is a convenience of one machine, never a re
 
 from __future__ import annotations
 
+import logging
 import os
 import pickle
 import tempfile
 import time
-import warnings
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["RunCheckpoint", "run_checkpoint"]
+__all__ = ["RunCheckpoint", "fits", "layout", "run_checkpoint"]
+
+LOG = logging.getLogger("benchsuite.resume")   # a sweep hands the ``benchsuite`` logger's warnings back
 
 #: seconds of a run between two saves, unless ``$BENCHSUITE_CHECKPOINT_S`` says otherwise (``0``: after
 #: every step; ``inf``: never)
@@ -43,6 +45,10 @@ class RunCheckpoint:
         self.saves = 0
         self.enabled = True
 
+    def _off(self, why: str) -> None:
+        self.enabled = False
+        LOG.warning(f"run checkpoints off for {self.path.name}: {why}; the run goes on without")
+
     def load(self) -> dict | None:
         """The saved state of this run, or ``None`` (no file, another run's, unreadable)."""
         try:
@@ -51,8 +57,7 @@ class RunCheckpoint:
         except FileNotFoundError:
             return None
         except Exception as exc:  # noqa: BLE001 - a truncated or foreign file is no state to resume
-            warnings.warn(f"{self.path}: not a readable run checkpoint ({type(exc).__name__}); the run starts over",
-                          stacklevel=2)
+            LOG.warning(f"{self.path}: not a readable run checkpoint ({type(exc).__name__}); the run starts over")
             return None
         return doc if isinstance(doc, dict) and doc.get("key") == self.key else None
 
@@ -65,22 +70,29 @@ class RunCheckpoint:
         return self.clock() - self._last >= self.every_s
 
     def save(self, state: dict[str, Any]) -> None:
-        """Write ``state`` (with the key) through a temporary file and a rename; a state that cannot
-        be pickled (a flow solver whose checkpoint holds live objects) turns saving off with a warning."""
+        """Write ``state`` (with the key) through a temporary file, ``fsync`` and a rename.  A state
+        that cannot be pickled, or a cache that cannot be written (full, read-only), turns saving off
+        with a warning: the run goes on, only not resumable."""
         try:
             data = pickle.dumps(dict(state, key=self.key), protocol=pickle.HIGHEST_PROTOCOL)
         except (pickle.PicklingError, TypeError, AttributeError) as exc:
-            self.enabled = False
-            warnings.warn(f"run checkpoints off: the run's state cannot be saved ({exc})", stacklevel=2)
-            return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+            return self._off(f"its state cannot be saved ({exc})")
+        tmp = None
         try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
             os.replace(tmp, self.path)
+        except OSError as exc:
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
+            return self._off(f"{exc}")
         except BaseException:
-            Path(tmp).unlink(missing_ok=True)
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)
             raise
         self._last = self.clock()
         self.saves += 1
@@ -88,18 +100,32 @@ class RunCheckpoint:
     # -- a coupled run's state ------------------------------------------------------------------
     def save_run(self, step: int, flow, scheme, E, F, done: tuple, wall_s: float, cpu_s: float) -> None:
         """Save a run after ``step``: the flow's and the scheme's state, the histories up to it, the
-        work ``done`` (fluid solves, pseudo-iterations, fluid seconds) and the wall and CPU time so far."""
-        self.save({"step": int(step), "flow": flow.checkpoint(),
-                   "scheme": {k: v for k, v in vars(scheme).items() if k != "flow"},
-                   "E": E[:step + 1].copy(), "F": F[:step + 1].copy(), "counters": tuple(done),
-                   "wall": float(wall_s), "cpu": float(cpu_s)})
+        work ``done`` (fluid solves, pseudo-iterations, fluid seconds), the wall and CPU time so far,
+        and what the state's layout is and which commit wrote it."""
+        from benchsuite.provenance import git_commit
+
+        token = flow.checkpoint()
+        state = {k: v for k, v in vars(scheme).items() if k != "flow"}
+        self.save({"step": int(step), "flow": token, "scheme": state, "E": E[:step + 1].copy(),
+                   "F": F[:step + 1].copy(), "counters": tuple(done), "wall": float(wall_s), "cpu": float(cpu_s),
+                   "layout": {"flow": [type(flow).__qualname__, layout(token)],
+                              "scheme": [type(scheme).__qualname__, layout(state)]},
+                   "commit": git_commit()})
 
     def resume(self, flow, scheme, E, F) -> dict | None:
         """Restore a saved run into the set-up ``flow`` and ``scheme`` and the histories ``E``, ``F``
-        (of the run's whole length); the saved record (its ``step``, ``counters``, ``wall``, ``cpu``),
-        or ``None`` where there is none to resume."""
+        (of the run's whole length); the saved record (its ``step``, ``counters``, ``wall``, ``cpu``,
+        ``commit``), or ``None`` where there is none to resume.  A save whose layout (the flow's and
+        the scheme's classes, the names, shapes and types of their state) is not what this code
+        makes, as after a change of a solver's state, is dropped: the run starts over."""
         saved = self.load()
-        if saved is None or len(saved["E"]) > len(E):
+        if saved is None:
+            return None
+        want = {"flow": [type(flow).__qualname__, layout(flow.checkpoint())],
+                "scheme": [type(scheme).__qualname__, layout({k: v for k, v in vars(scheme).items() if k != "flow"})]}
+        if not fits(saved.get("layout"), want) or len(saved["E"]) > len(E):
+            LOG.warning(f"{self.path.name}: a save of another layout (older code?); the run starts over")
+            self.clear()
             return None
         flow.restore(saved["flow"])
         vars(scheme).update(saved["scheme"])
@@ -109,7 +135,37 @@ class RunCheckpoint:
 
     def clear(self) -> None:
         """The run ended: its file goes."""
-        self.path.unlink(missing_ok=True)
+        try:
+            self.path.unlink(missing_ok=True)
+        except OSError as exc:
+            LOG.warning(f"{self.path}: could not remove a run checkpoint ({exc})")
+
+
+def layout(obj: Any) -> Any:
+    """The shape of a state, not its values: dict keys, array shapes and dtypes, the types of the
+    rest (a sequence only as one: a history's length grows during a run; ``None`` as ``"any"``: a
+    cache made later in a run), so that a save can be told to fit the code that would restore it."""
+    import numpy as np
+
+    if isinstance(obj, dict):
+        return {str(k): layout(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(obj, (list, tuple)):
+        return "sequence"
+    if isinstance(obj, np.ndarray):
+        return ["ndarray", list(obj.shape), str(obj.dtype)]
+    return "any" if obj is None else type(obj).__name__
+
+
+def fits(saved: Any, wanted: Any) -> bool:
+    """Whether a saved :func:`layout` fits the one this code makes at a run's set-up: ``"any"`` fits
+    anything, a saved dict may hold more keys (state made during the run) but not fewer."""
+    if saved == "any" or wanted == "any":
+        return True
+    if isinstance(saved, dict) and isinstance(wanted, dict):
+        return wanted.keys() <= saved.keys() and all(fits(saved[k], wanted[k]) for k in wanted)
+    if isinstance(saved, list) and isinstance(wanted, list) and saved and saved[0] != "ndarray":
+        return len(saved) == len(wanted) and all(fits(a, b) for a, b in zip(saved, wanted))
+    return saved == wanted
 
 
 def run_checkpoint(kind: str, config: dict, **kwargs: Any) -> RunCheckpoint:
@@ -123,4 +179,9 @@ def run_checkpoint(kind: str, config: dict, **kwargs: Any) -> RunCheckpoint:
     digest = hashlib.sha256(json.dumps(config, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:24]
     key = f"{kind}-{digest}"
     kwargs.setdefault("every_s", float(os.environ.get("BENCHSUITE_CHECKPOINT_S", EVERY_S)))
-    return RunCheckpoint(cache_dir() / "runs" / f"{key}.pkl", key, **kwargs)
+    try:
+        where = cache_dir() / "runs"
+    except OSError as exc:                 # no cache to be had: the run is not resumable, and says so
+        where = Path(tempfile.gettempdir()) / "benchsuite-runs"
+        LOG.warning(f"no cache for run checkpoints ({exc}); using {where}")
+    return RunCheckpoint(where / f"{key}.pkl", key, **kwargs)

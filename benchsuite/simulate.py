@@ -286,7 +286,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
                 progress(k, nsteps)
             if on_step is not None:
                 on_step(k, nsteps, e, flow.counters)
-        if checkpoint is not None and checkpoint.due(k):
+        if checkpoint is not None and k < nsteps and checkpoint.due(k):
             earlier = (0.0, 0.0) if before is None else (before["wall"], before["cpu"])
             checkpoint.save_run(k, flow, sch, E, F, tuple(a - b for a, b in zip(_work(flow), c0)),
                                 time.perf_counter() - wall0 + earlier[0], time.process_time() - cpu0 + earlier[1])
@@ -302,7 +302,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         pseudo_iterations=c1[1] - c0[1], wall_time_s=wall, fluid_wall_time_s=c1[2] - c0[2],
         threads=int(flow.threads()), dof_names=structure.dof_names, channel_weights=channel_weights(structure),
         extra={} if before is None else {"resumed_at_step": int(before["step"]), "earlier_wall_s": float(before["wall"]),
-                                         "earlier_cpu_s": float(before["cpu"])},
+                                         "earlier_cpu_s": float(before["cpu"]), "saved_at_commit": before.get("commit")},
     )
 
 

@@ -167,3 +167,36 @@ def test_a_run_stopped_part_way_resumes_from_its_checkpoint_bit_for_bit(tmp_path
     np.testing.assert_array_equal(part.q, whole.q)
     np.testing.assert_array_equal(part.F, whole.F)
     assert part.fluid_solves == whole.fluid_solves
+
+
+def test_a_run_whose_cache_cannot_be_written_goes_on_unsaved_and_a_save_of_another_layout_is_dropped(tmp_path, caplog):
+    """A cache that cannot be written (here its folder is a file) turns saving off with a warning and
+    the run completes as without; a save of another layout (a scheme whose state differs, as after a
+    change of code) is not applied: the run starts over and gives the uninterrupted result."""
+    import logging
+
+    from benchsuite.resume import RunCheckpoint
+
+    args = dict(vstar=0.45, n_per_period=40, periods=2)
+    whole = simulate("typical-section", "theodorsen", "hlm4", **args)
+    (tmp_path / "file").write_text("not a folder")
+    with caplog.at_level(logging.WARNING, logger="benchsuite.resume"):
+        r = simulate("typical-section", "theodorsen", "hlm4", **args,
+                     checkpoint=RunCheckpoint(tmp_path / "file" / "run.pkl", "a", every_steps=10))
+    np.testing.assert_array_equal(r.q, whole.q)
+    assert any("checkpoints off" in m.getMessage() for m in caplog.records)
+
+    class Stop(Exception):
+        pass
+
+    def stop(k, total, e, counters):
+        if k == 30:
+            raise Stop
+
+    path = tmp_path / "run.pkl"
+    with pytest.raises(Stop):
+        simulate("typical-section", "theodorsen", "ia-rk", **args, on_step=stop,
+                 checkpoint=RunCheckpoint(path, "b", every_steps=20))
+    again = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=RunCheckpoint(path, "b", every_steps=20))
+    assert "resumed_at_step" not in again.extra and not path.exists()
+    np.testing.assert_array_equal(again.q, whole.q)

@@ -177,7 +177,9 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None, case_sou
         res.update(scheme_info=_scheme_info(scheme_cls), dof_names=list(resp.dof_names), dt=resp.dt,
                    period=resp.period, unit_wall_time_s=time.perf_counter() - t0 + (
                        getattr(resp, "extra", {}).get("earlier_wall_s", 0.0) if config["kind"] == "stability" else 0.0),
-                   unit_cpu_time_s=time.process_time() - c0, worker_pid=os.getpid())
+                   unit_cpu_time_s=time.process_time() - c0 + (
+                       getattr(resp, "extra", {}).get("earlier_cpu_s", 0.0) if config["kind"] == "stability" else 0.0),
+                   worker_pid=os.getpid())
         return {"result": res, "arrays": arrays if arrays is not None else _history(resp, config["history_samples_per_period"])}
     except Exception as exc:  # noqa: BLE001 - a run that raises is a recorded failure, not the sweep's end
         return {"failed": True, "error": f"{type(exc).__name__}: {exc}",
