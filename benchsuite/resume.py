@@ -123,7 +123,8 @@ class RunCheckpoint:
             return None
         want = {"flow": [type(flow).__qualname__, layout(flow.checkpoint())],
                 "scheme": [type(scheme).__qualname__, layout({k: v for k, v in vars(scheme).items() if k != "flow"})]}
-        if not fits(saved.get("layout"), want) or len(saved["E"]) > len(E):
+        lay = saved.get("layout")           # none in the saves of fd9a6bc, the first version: taken as they are
+        if (lay is not None and not fits(lay, want)) or len(saved["E"]) > len(E):
             LOG.warning(f"{self.path.name}: a save of another layout (older code?); the run starts over")
             self.clear()
             return None
