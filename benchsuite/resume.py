@@ -105,7 +105,7 @@ class RunCheckpoint:
         from benchsuite.provenance import git_commit
 
         token = flow.checkpoint()
-        state = {k: v for k, v in vars(scheme).items() if k != "flow"}
+        state = _scheme_state(scheme)
         self.save({"step": int(step), "flow": token, "scheme": state, "E": E[:step + 1].copy(),
                    "F": F[:step + 1].copy(), "counters": tuple(done), "wall": float(wall_s), "cpu": float(cpu_s),
                    "layout": {"flow": [type(flow).__qualname__, layout(token)],
@@ -122,7 +122,7 @@ class RunCheckpoint:
         if saved is None:
             return None
         want = {"flow": [type(flow).__qualname__, layout(flow.checkpoint())],
-                "scheme": [type(scheme).__qualname__, layout({k: v for k, v in vars(scheme).items() if k != "flow"})]}
+                "scheme": [type(scheme).__qualname__, layout(_scheme_state(scheme))]}
         lay = saved.get("layout")           # none in the saves of fd9a6bc, the first version: taken as they are
         if (lay is not None and not fits(lay, want)) or len(saved["E"]) > len(E):
             LOG.warning(f"{self.path.name}: a save of another layout (older code?); the run starts over")
@@ -140,6 +140,11 @@ class RunCheckpoint:
             self.path.unlink(missing_ok=True)
         except OSError as exc:
             LOG.warning(f"{self.path}: could not remove a run checkpoint ({exc})")
+
+
+def _scheme_state(scheme) -> dict:
+    """A coupling scheme's state: its attributes but the flow solver it drives."""
+    return {k: v for k, v in vars(scheme).items() if k != "flow"}
 
 
 def layout(obj: Any) -> Any:

@@ -143,19 +143,10 @@ def stopped_account(start: dict, records: list[dict]) -> dict:
     finished = {search_key(d["config"]) for d in units}
     runs = [d for d in records if d.get("kind", d["config"].get("kind")) == "flutter-run"
             and search_key(d["config"]) not in finished]
-    estimated, took, unplanned, unestimated, failed = 0.0, 0.0, 0, 0, 0
-    for d in units:
-        key = d.get("key") or config_key(d["config"])
-        if d["result"].get("status") == "failed":
-            failed += 1
-            continue
-        t = d["result"].get("unit_wall_time_s")
-        if key not in estimates:
-            unplanned += 1
-        elif estimates[key] is None or t is None:
-            unestimated += 1
-        else:
-            estimated, took = estimated + float(estimates[key]), took + float(t)
+    done = [d for d in units if d["result"].get("status") != "failed"]
+    failed = len(units) - len(done)
+    estimated, took, unplanned, unestimated = _tally(
+        [(d.get("key") or config_key(d["config"]), d["result"].get("unit_wall_time_s")) for d in done], estimates)
     last = max((x for x in (_seconds(d["meta"].get("date")) for d in records) if x is not None), default=None)
     begun = _seconds(start.get("started"))
     return {**{k: v for k, v in start.items() if k not in ("estimates", "event")}, "event": "end", "stopped": True,
@@ -163,6 +154,21 @@ def stopped_account(start: dict, records: list[dict]) -> dict:
             "estimated_unit_s": estimated, "unit_s": took, "partial_runs": len(runs),
             "partial_run_s": sum(float(d["result"].get("wall_time_s") or 0.0) for d in runs),
             "wall_time_s": None if last is None or begun is None else max(last - begun, 0.0)}
+
+
+def _tally(units: list[tuple[str, float | None]], estimates: dict) -> tuple[float, float, int, int]:
+    """``(estimated, took, unplanned, unestimated)`` of finished units ``(key, own wall time)``
+    against the plan's ``estimates`` (key -> seconds or ``None``): the sums over the units that have
+    both, and the counts of those the plan did not hold or could not estimate."""
+    estimated, took, unplanned, unestimated = 0.0, 0.0, 0, 0
+    for key, t in units:
+        if key not in estimates:
+            unplanned += 1
+        elif estimates[key] is None or t is None:
+            unestimated += 1
+        else:
+            estimated, took = estimated + float(estimates[key]), took + float(t)
+    return estimated, took, unplanned, unestimated
 
 
 def _seconds(stamp) -> float | None:
@@ -197,19 +203,9 @@ def piece_account(planned: SweepPlan, outcome, command: str, workers: int, start
     shows the pieces of its own settings).  Units it computed that the plan did not hold (a stability
     scan's next N) are counted apart, ``unplanned``, and so are those it held without an estimate
     (``unestimated``: no stored cost and no figure from the solver)."""
-    estimated, took, unplanned, unestimated = 0.0, 0.0, 0, 0
-    for key in outcome.computed_keys:
-        rec = outcome.known.get(key)
-        t = (getattr(rec, "result", None) or {}).get("unit_wall_time_s")
-        if key not in planned.per_unit:
-            unplanned += 1
-            continue
-        e = planned.per_unit[key]
-        if e is None or t is None:
-            unestimated += 1
-            continue
-        estimated += e
-        took += float(t)
+    estimated, took, unplanned, unestimated = _tally(
+        [(key, (getattr(outcome.known.get(key), "result", None) or {}).get("unit_wall_time_s"))
+         for key in outcome.computed_keys], planned.per_unit)
     return {"event": "end", "piece": piece, "command": command, "started": started, "provenance": provenance(),
             "executor": outcome.executor,
             "settings": outcome.plan["solver"]["settings"], "workers": int(workers),
