@@ -17,3 +17,18 @@ def registry():
     from benchsuite.plugins import default_registry
 
     return default_registry()
+
+
+@pytest.fixture(autouse=True)
+def _progress_logger_as_it_was():
+    """``benchsuite.cli.main`` run in-process (without ``--json``) gives the ``benchsuite.progress``
+    logger a handler on the test's captured stderr and stops it propagating: restore the logger after
+    each test, so that a later test neither writes to a closed stream nor misses the records that
+    ``caplog`` (a handler on the root logger) collects."""
+    import logging
+
+    logger = logging.getLogger("benchsuite.progress")
+    handlers, propagate, level = list(logger.handlers), logger.propagate, logger.level
+    yield
+    logger.handlers[:] = handlers
+    logger.propagate, logger.level = propagate, level

@@ -128,11 +128,19 @@ def test_step_notes_say_the_pace_and_the_time_left(caplog):
     now = {"t": 0.0}
     counters = SimpleNamespace(pseudo_iterations=0)
     on_step = step_notes("ca-rk N = 1040", every_s=120.0, clock=lambda: now["t"])
-    with caplog.at_level(logging.INFO, logger="benchsuite.progress"):
-        for step in range(100, 1001, 10):
-            now["t"], counters.pseudo_iterations = 2.0 * (step - 100), 30 * step + 1000
-            on_step(step, 1000, None, counters)
-    lines = [r.getMessage() for r in caplog.records]
+    logger = logging.getLogger("benchsuite.progress")
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler(logging.INFO)
+    handler.emit = records.append          # the logger's own handler: whatever else is configured
+    logger.addHandler(handler)
+    try:
+        with caplog.at_level(logging.INFO, logger="benchsuite.progress"):
+            for step in range(100, 1001, 10):
+                now["t"], counters.pseudo_iterations = 2.0 * (step - 100), 30 * step + 1000
+                on_step(step, 1000, None, counters)
+    finally:
+        logger.removeHandler(handler)
+    lines = [r.getMessage() for r in records]
     assert len(lines) == 1800 // 120           # one note a 120 s of the 1800 s run after its first call
     assert "step 400/1000 (40 %)" in lines[4] and "30.0 pseudo-iterations a step" in lines[4]
     assert lines[4].endswith("10 min, about 20 min left")
