@@ -20,7 +20,7 @@ from typing import Callable
 
 from benchsuite.api import Case
 from benchsuite.errors import SettingsError
-from benchsuite.resume import run_checkpoint
+from benchsuite.resume import until_stored
 from benchsuite.study import StudyContext
 
 __all__ = ["SEARCH", "BoundaryPoint", "point_case", "runs_wall_time", "search_boundary", "search_name"]
@@ -65,6 +65,12 @@ def _without_response(run: dict) -> dict:
     return {k: v for k, v in run.items() if k != "_response"}
 
 
+def _stored_run(ctx: StudyContext, cfg: dict, run: Callable) -> dict:
+    """One run of a search as the study's stored unit ``cfg``, resumable until it is stored."""
+    with until_stored("flutter-run", cfg) as checkpoint:
+        return ctx.unit("flutter-run", cfg, lambda: _without_response(run(checkpoint)))
+
+
 def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[BoundaryPoint], scheme: str,
                     n_per_period: int, periods: float, xtol: float, start: float | None,
                     config: Callable[[BoundaryPoint], dict], first_step: float = FIRST_STEP) -> list[dict]:
@@ -99,9 +105,7 @@ def search_boundary(ctx: StudyContext, base: Case, solver: str, points: list[Bou
             r = find_flutter(c, flow, scheme, p.n_per_period or n_per_period, periods=periods, vstar_guess=v0, step=first_step,
                              xtol=xtol, on_run=lambda x: ctx.progress(
                                  f"{where}: V* {x.vstar:.4f}, growth {x.growth_rate:+.4f}"),
-                             run_cache=lambda v, run: ctx.unit("flutter-run", {**cfg, "vstar": float(v)},
-                                                               lambda: _without_response(run(run_checkpoint(
-                                                                   "flutter-run", {**cfg, "vstar": float(v)})))))
+                             run_cache=lambda v, run: _stored_run(ctx, {**cfg, "vstar": float(v)}, run))
             rec = dict(mach=float(p.mach), flutter_speed_index=r.flutter_speed_index,
                        flutter_frequency=r.flutter_frequency, status=r.status, start=float(v0), runs=list(r.runs),
                        steady=dict(getattr(flow, "steady_info", {})),

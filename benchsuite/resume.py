@@ -8,8 +8,13 @@ time histories so far, the work counters and the wall and CPU time so far.  A la
 same run (the same ``key``: the caller's name for everything the run depends on, a stored unit's key
 say) restores them after its set-up and continues with the next step, so that its result is the
 one the uninterrupted run gives, bit for bit (the flow solvers' ``restore`` replays a step bitwise).
-The file goes when the run ends, whether it completed or diverged.  A file of another key, or one
-that cannot be read, is ignored (and replaced at the next save).
+The file goes when the run ends, whether it completed or diverged, unless the checkpoint is
+``hold``-ing: then the run's end replaces the file with a small record of its result (histories,
+work, times, status; no flow state), which a later call of the same run returns without a step, and
+the caller removes it once it has stored the result (:func:`until_stored`, :func:`forget`), so that
+a kill between the end of a run and the storing of its result loses nothing.  A file of another
+key, or one that cannot be read, is ignored (and replaced at the next save); a temporary file left
+by a kill during a save goes at the next save.
 
 The files live in the cache (``$BENCHSUITE_CACHE_DIR/runs/``), not in a results store: a 3D flow
 state is megabytes, and a checkpoint is a convenience of one machine, never a result.
@@ -22,10 +27,11 @@ import os
 import pickle
 import tempfile
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
-__all__ = ["RunCheckpoint", "fits", "layout", "run_checkpoint"]
+__all__ = ["RunCheckpoint", "fits", "forget", "layout", "run_checkpoint", "until_stored"]
 
 LOG = logging.getLogger("benchsuite.resume")   # a sweep hands the ``benchsuite`` logger's warnings back
 
@@ -44,6 +50,7 @@ class RunCheckpoint:
         self._last = clock()
         self.saves = 0
         self.enabled = True
+        self.hold = False         # keep the run's result at its end, for the caller to clear once stored
 
     def _off(self, why: str) -> None:
         self.enabled = False
@@ -80,6 +87,8 @@ class RunCheckpoint:
         tmp = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            for stale in self.path.parent.glob(f".{self.path.name}.*.tmp"):   # a kill during an earlier save
+                stale.unlink(missing_ok=True)
             fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
@@ -112,6 +121,17 @@ class RunCheckpoint:
                               "scheme": [type(scheme).__qualname__, layout(state)]},
                    "commit": git_commit()})
 
+    def save_end(self, last: int, E, F, done: tuple, wall_s: float, cpu_s: float, status: str, reason: str) -> None:
+        """The run ended at step ``last`` with ``status`` and ``reason``: keep its result (no flow
+        state) where the checkpoint holds, else remove the file."""
+        from benchsuite.provenance import git_commit
+
+        if not (self.hold and self.enabled):
+            return self.clear()
+        self.save({"step": int(last), "ended": [str(status), str(reason), int(last)], "E": E[:last + 1].copy(),
+                   "F": F[:last + 1].copy(), "counters": tuple(done), "wall": float(wall_s), "cpu": float(cpu_s),
+                   "commit": git_commit()})
+
     def resume(self, flow, scheme, E, F) -> dict | None:
         """Restore a saved run into the set-up ``flow`` and ``scheme`` and the histories ``E``, ``F``
         (of the run's whole length); the saved record (its ``step``, ``counters``, ``wall``, ``cpu``,
@@ -121,6 +141,10 @@ class RunCheckpoint:
         saved = self.load()
         if saved is None:
             return None
+        if "ended" in saved and len(saved["E"]) <= len(E):    # the run's result, kept until it is stored
+            n = len(saved["E"])
+            E[:n], F[:n] = saved["E"], saved["F"]
+            return saved
         want = {"flow": [type(flow).__qualname__, layout(flow.checkpoint())],
                 "scheme": [type(scheme).__qualname__, layout(_scheme_state(scheme))]}
         lay = saved.get("layout")           # none in the saves of fd9a6bc, the first version: taken as they are
@@ -140,6 +164,23 @@ class RunCheckpoint:
             self.path.unlink(missing_ok=True)
         except OSError as exc:
             LOG.warning(f"{self.path}: could not remove a run checkpoint ({exc})")
+
+
+@contextmanager
+def until_stored(kind: str, config: dict, **kwargs: Any) -> Iterator[RunCheckpoint]:
+    """The holding checkpoint of a run (:func:`run_checkpoint`), removed when the body (the run and
+    the storing of its result) returns; kept where it raises or is interrupted, so that the next call
+    resumes the run, or takes its result, from it."""
+    ck = run_checkpoint(kind, config, **kwargs)
+    ck.hold = True
+    yield ck
+    ck.clear()
+
+
+def forget(kind: str, config: dict) -> None:
+    """Remove a run's checkpoint, its result now stored elsewhere (a sweep's parent, after storing what
+    its worker's holding run returned; on this machine's cache only)."""
+    run_checkpoint(kind, config).clear()
 
 
 def _scheme_state(scheme) -> dict:

@@ -227,6 +227,7 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         Where the run saves its state every few minutes and, where a save of the same run exists,
         goes on from it (:mod:`benchsuite.resume`); the response is the uninterrupted run's, its
         work and times those of every part (``extra["resumed_at_step"]``: where this part began).
+        A holding checkpoint keeps the run's result at its end, for the caller to clear once stored.
     """
     registry = registry or default_registry()
     case = resolve_case(case, registry)
@@ -268,7 +269,11 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
     if before is not None:                    # the work of the earlier parts counts as this run's
         c0 = tuple(now - done for now, done in zip(_work(flow), before["counters"]))
     cpu0 = time.process_time()
-    for k in range(1 if before is None else before["step"] + 1, nsteps + 1):
+    start = 1 if before is None else before["step"] + 1
+    if before is not None and "ended" in before:    # it ended before its result was stored: no step to take
+        status, reason, last = before["ended"][0], before["ended"][1], int(before["ended"][2])
+        start = nsteps + 1
+    for k in range(start, nsteps + 1):
         try:
             sch.step()
         except BenchsuiteError as exc:       # a flow solver that fails (negative pressure, no convergence)
@@ -290,10 +295,11 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
             earlier = (0.0, 0.0) if before is None else (before["wall"], before["cpu"])
             checkpoint.save_run(k, flow, sch, E, F, tuple(a - b for a, b in zip(_work(flow), c0)),
                                 time.perf_counter() - wall0 + earlier[0], time.process_time() - cpu0 + earlier[1])
-    if checkpoint is not None:
-        checkpoint.clear()
     wall = time.perf_counter() - wall0 + (0.0 if before is None else before["wall"])
     c1 = _work(flow)
+    if checkpoint is not None:                # its result kept until stored (a holding checkpoint), else gone
+        checkpoint.save_end(last, E, F, tuple(a - b for a, b in zip(c1, c0)), wall,
+                            time.process_time() - cpu0 + (0.0 if before is None else before["cpu"]), status, reason)
     sl = slice(0, last + 1)
     return Response(
         case=case.name, solver=flow.name, scheme=scheme_cls.name, vstar=vstar, n_per_period=n_per_period,

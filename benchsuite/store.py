@@ -374,7 +374,7 @@ def stored_runs(store, base: dict, history: Callable[[Any], dict] | None = None
     loaded where stored (a record that cannot be trusted is computed again), else computed and stored
     with its provenance.  ``history(response) -> arrays`` keeps the run's time history beside it (and
     its ``dof_names`` and ``dt`` in the record); without it only the summary is kept."""
-    from benchsuite.resume import run_checkpoint
+    from benchsuite.resume import until_stored
 
     def cache(v: float, compute: Callable[[], dict]) -> dict:
         cfg = {**base, "kind": "flutter-run", "vstar": float(v)}
@@ -384,13 +384,14 @@ def stored_runs(store, base: dict, history: Callable[[Any], dict] | None = None
             rec = None
         if rec is not None:
             return dict(rec.result)
-        out = dict(compute(run_checkpoint("flutter-run", cfg)))   # a run stopped part way goes on from its save
-        resp = out.pop("_response", None)
-        arrays = None
-        if history is not None and resp is not None:
-            out.update(dof_names=list(resp.dof_names), dt=resp.dt)
-            arrays = history(resp)
-        store.save(cfg, out, arrays, meta=provenance())
+        with until_stored("flutter-run", cfg) as checkpoint:   # a run stopped part way goes on from its save
+            out = dict(compute(checkpoint))
+            resp = out.pop("_response", None)
+            arrays = None
+            if history is not None and resp is not None:
+                out.update(dof_names=list(resp.dof_names), dt=resp.dt)
+                arrays = history(resp)
+            store.save(cfg, out, arrays, meta=provenance())
         return out
 
     return cache

@@ -177,6 +177,47 @@ def test_a_run_stopped_part_way_resumes_from_its_checkpoint_bit_for_bit(tmp_path
     assert part.fluid_solves == whole.fluid_solves
 
 
+@pytest.mark.parametrize("vstar, status", [(0.45, "ok"), (0.9, "diverged")])
+def test_a_holding_checkpoint_keeps_the_result_until_the_caller_has_stored_it(tmp_path, vstar, status):
+    """A holding checkpoint's run leaves, at its end, a small record of its result (no flow state)
+    that the same run, called again as after a kill before its result was stored, returns without a
+    step: the same histories, status, reason and work.  A completed run (V* 0.45, below the typical
+    section's flutter speed) and a diverged one (V* 0.9, twice it, with a low divergence factor)
+    alike; a temporary file of a killed save goes at the next save; ``until_stored`` removes the file
+    when its body returns, and keeps it when the body raises."""
+    from benchsuite.resume import RunCheckpoint, until_stored
+
+    args = dict(vstar=vstar, n_per_period=40, periods=6, divergence_factor=3.0)
+    whole = simulate("typical-section", "theodorsen", "hlm4", **args)
+    assert whole.status == status
+    path = tmp_path / "run.pkl"
+    stale = tmp_path / ".run.pkl.x1y2.tmp"
+    stale.write_bytes(b"a save cut short")
+    ck = RunCheckpoint(path, "a", every_steps=50)
+    ck.hold = True
+    first = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=ck)
+    assert path.exists() and not stale.exists() and path.stat().st_size < 50_000
+    calls = []
+    again = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=RunCheckpoint(path, "a"),
+                     on_step=lambda *a: calls.append(a))
+    assert calls == []                                           # no step was taken
+    assert (again.status, again.reason) == (first.status, whole.reason)
+    assert again.extra["resumed_at_step"] == len(whole.t) - 1
+    np.testing.assert_array_equal(again.q, whole.q)
+    np.testing.assert_array_equal(again.F, whole.F)
+    assert (again.fluid_solves, again.pseudo_iterations) == (whole.fluid_solves, whole.pseudo_iterations)
+    assert not path.exists()                                     # a plain checkpoint clears at the run's end
+
+    with pytest.raises(RuntimeError):
+        with until_stored("run", {"v": vstar}) as held:
+            simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=held)
+            raise RuntimeError("killed before the result was stored")
+    assert held.path.exists()
+    with until_stored("run", {"v": vstar}) as held:
+        simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=held)
+    assert not held.path.exists()
+
+
 def test_a_run_whose_cache_cannot_be_written_goes_on_unsaved_and_a_save_of_another_layout_is_dropped(tmp_path, caplog):
     """A cache that cannot be written (here its folder is a file) turns saving off with a warning and
     the run completes as without; a save of another layout (a scheme whose state differs, as after a

@@ -242,3 +242,42 @@ def test_a_search_run_stopped_part_way_goes_on_from_its_save(tmp_path, monkeypat
     assert parts == [49]
     assert got["growth_rate"] == run_summary(whole, 0.0)["growth_rate"] and got["steps"] == 120
     assert not list((tmp_path / "cache" / "runs").glob("*.pkl"))
+
+
+def test_a_search_run_killed_after_its_end_but_before_it_was_stored_is_not_run_again(tmp_path, monkeypatch):
+    """A run that completed but whose record could not be stored (here the store's ``save`` fails, as
+    a kill in that window would leave it) keeps its result in the cache; the run asked again takes it
+    from there without a step, and stores it; then the cache holds nothing."""
+    from benchsuite.flutter import run_summary
+    from benchsuite.simulate import simulate
+    from benchsuite.store import stored_runs
+
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
+    args = dict(vstar=0.45, n_per_period=40, periods=3)
+    store = ResultsStore(tmp_path / "res")
+    cache = stored_runs(store, {"case": {"name": "typical-section"}, "solver": {"name": "theodorsen"}, "scheme": "hlm4",
+                                "n_per_period": 40, "periods": 3})
+    steps = []
+
+    def compute(checkpoint=None):
+        r = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=checkpoint,
+                     on_step=lambda k, *a: steps.append(k))
+        return dict(run_summary(r, 0.0), period=r.period)
+
+    save = store.save
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(store, "save", killed)
+    with pytest.raises(KeyboardInterrupt):
+        cache(0.45, compute)
+    ran = len(steps)
+    assert ran > 0 and len(list((tmp_path / "cache" / "runs").glob("flutter-run-*.pkl"))) == 1
+    monkeypatch.setattr(store, "save", save)
+    got = cache(0.45, compute)
+    assert len(steps) == ran                                   # not one step more
+    assert got["steps"] == 120 and store.load({"case": {"name": "typical-section"}, "solver": {"name": "theodorsen"},
+                                               "scheme": "hlm4", "n_per_period": 40, "periods": 3,
+                                               "kind": "flutter-run", "vstar": 0.45}) is not None
+    assert not list((tmp_path / "cache" / "runs").glob("*.pkl"))

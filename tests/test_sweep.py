@@ -303,11 +303,14 @@ def test_without_an_exact_reference_a_scheme_unstable_at_every_n_is_never_stable
         assert own["status"] == "ok" and own["growth_rate"] > g + 0.15
 
 
-def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path):
+def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path, monkeypatch):
     """The bisection ends where the verdict changes: HLM2 passes at its limit and fails one below it
-    (a direct scan of every N is issue 19's spectral-radius check)."""
+    (a direct scan of every N is issue 19's spectral-radius check).  Each stability run keeps its
+    result in the cache until the sweep has stored it; then the cache holds none."""
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
     plan = small_plan(schemes=["hlm2"], tables="stability")
-    out = run_sweep(plan, ResultsStore(tmp_path), SerialExecutor())
+    out = run_sweep(plan, ResultsStore(tmp_path / "res"), SerialExecutor())
+    assert not list((tmp_path / "cache").glob("runs/*.pkl"))
     ss = out.analysis.stability["hlm2"]
     passed = {n: p for n, _, p in ss.trail}
     assert passed[ss.scan.limit] is True and passed[ss.scan.below] is False

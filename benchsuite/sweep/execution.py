@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 from benchsuite.api import BenchsuiteError
 from benchsuite.executors import limit_blas_threads, make_executor
+from benchsuite.resume import forget
 from benchsuite.store import CorruptResult, ResultsStore, provenance
 from benchsuite.sweep.planner import Analysis, Planner
 from benchsuite.sweep.units import execute_unit, outcome_text, unit_label
@@ -217,6 +218,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
         if error is None and isinstance(payload, dict) and not payload.get("failed"):
             meta = {**provenance(), "executor": out.executor}
             known[key] = store.save(cfg, payload["result"], payload.get("arrays"), meta)
+            if cfg["kind"] == "stability":   # its worker's run kept its result in the cache until now
+                forget("stability", cfg)
             out.computed += 1
             out.computed_keys.append(key)
             bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: "

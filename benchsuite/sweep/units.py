@@ -167,10 +167,11 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None, case_sou
             from benchsuite.resume import run_checkpoint
 
             c1 = time.process_time()
+            checkpoint = run_checkpoint("stability", config)   # a killed run goes on from its save,
+            checkpoint.hold = True                             # and keeps its result until the sweep stores it
             resp = simulate(case, flow, scheme_cls, vstar=config["vstar"], n_per_period=config["n_per_period"],
                             periods=config["periods"], q0=q0, qdot0=qd0, registry=reg,
-                            divergence_factor=config["divergence_factor"],
-                            checkpoint=run_checkpoint("stability", config))   # a killed run goes on from its save
+                            divergence_factor=config["divergence_factor"], checkpoint=checkpoint)
             res = run_summary(resp, time.process_time() - c1 + getattr(resp, "extra", {}).get("earlier_cpu_s", 0.0))
         else:
             raise BenchsuiteError(f"unknown unit kind {config['kind']!r}")

@@ -34,7 +34,7 @@ from benchsuite.api import Setting
 from benchsuite.errors import SettingsError
 from benchsuite.study import Study, StudyContext, floats
 
-__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "near_vstars", "response_run", "response_unit_config", "run",
+__all__ = ["STUDY", "coalescence", "flutter_branch", "identify", "natural_frequencies", "near_vstars", "response_run", "response_unit_config", "stored_response", "run",
            "significant_modes"]
 
 FIGURE = "responses_vs_vstar.png"  # not responses.png: a sweep of this case and solver writes its own there
@@ -81,20 +81,19 @@ def history_stride(steps: int) -> int:
     return max(1, math.ceil(steps / MAX_SAMPLES))
 
 
-def response_run(case, flow, scheme, v, n_per_period, periods, config: dict | None = None) -> dict:
+def response_run(case, flow, scheme, v, n_per_period, periods, checkpoint=None) -> dict:
     """One run: its status, cost (wall and CPU time, the flow solver's threads) and four modal
     histories, every :func:`history_stride`-th step back from the last (the identification is the report's).
     A long run notes its progress every two minutes (:func:`benchsuite.progress.step_notes`) and,
-    given its unit's ``config``, saves its state every ten minutes to the cache, so that a run stopped
-    part way goes on from there when the study is run again (:mod:`benchsuite.resume`)."""
+    given a ``checkpoint`` (:func:`stored_response`), saves its state every ten minutes to the cache, so
+    that a run stopped part way goes on from there when the study is run again (:mod:`benchsuite.resume`)."""
     from benchsuite.progress import step_notes
-    from benchsuite.resume import run_checkpoint
     from benchsuite.simulate import simulate
 
     t0, c0 = time.perf_counter(), time.process_time()
     r = simulate(case, flow, scheme, vstar=v, n_per_period=n_per_period, periods=periods,
                  on_step=step_notes(f"{scheme} N = {n_per_period} at V* = {v:g}"),
-                 checkpoint=None if config is None else run_checkpoint("response-3d", config))
+                 checkpoint=checkpoint)
     earlier = r.extra.get("earlier_cpu_s", 0.0)
     steps = len(r.t) - 1
     every = history_stride(steps)
@@ -105,6 +104,15 @@ def response_run(case, flow, scheme, v, n_per_period, periods, config: dict | No
                 cpu_time_s=time.process_time() - c0 + earlier, threads=int(r.threads),
                 mesh=flow.settings["mesh"], history_every=every, t=[float(x) for x in r.t[keep]],
                 q=[[float(x) for x in row] for row in r.q[keep].T])
+
+
+def stored_response(ctx, cfg: dict, run) -> dict:
+    """The study's stored ``response-3d`` unit ``cfg``, computed by ``run(checkpoint)`` where absent:
+    resumable from the cache until its result is stored."""
+    from benchsuite.resume import until_stored
+
+    with until_stored("response-3d", cfg) as checkpoint:
+        return ctx.unit("response-3d", cfg, lambda: run(checkpoint))
 
 
 def identify(rec: dict, case, weights) -> dict:
@@ -177,17 +185,17 @@ def run(ctx: StudyContext) -> dict:
     scheme, n_per_period, periods = o["scheme"], int(o["n_per_period"]), float(o["periods"])
     flows: list = []
 
-    def response(v: float, cfg: dict) -> dict:
+    def response(v: float, checkpoint) -> dict:
         if not flows:
             flows.append(make_solver(case, "euler3d"))
-        return response_run(case, flows[0], scheme, v, n_per_period, periods, config=cfg)
+        return response_run(case, flows[0], scheme, v, n_per_period, periods, checkpoint=checkpoint)
 
     wide = floats(o["vstars"], "vstars")
     near = near_vstars(o["near"], float(o["vf"]))
     runs = []
     for v in wide + [v for _, v in near if v not in wide]:
         cfg = response_unit_config(case, scheme, v, n_per_period, periods)
-        rec = ctx.unit("response-3d", cfg, lambda v=v, cfg=cfg: response(v, cfg))
+        rec = stored_response(ctx, cfg, lambda checkpoint, v=v: response(v, checkpoint))
         runs.append(rec)
         ctx.progress(f"V* = {v:g}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
                      f"{' (stored)' if rec['reused'] else ''}")

@@ -86,7 +86,7 @@ def run(ctx: StudyContext) -> dict:
     from benchsuite.simulate import channel_weights, make_solver, resolve_case
     from benchsuite.structure import structure_from_case
     from benchsuite_plugins.flow.euler3d.studies.responses import (identify, natural_frequencies,
-                                                                   response_run, response_unit_config)
+                                                                   response_run, response_unit_config, stored_response)
 
     o = ctx.options
     case = resolve_case(o["case"])
@@ -98,12 +98,12 @@ def run(ctx: StudyContext) -> dict:
     def one(scheme: str, n: int) -> dict:
         cfg = response_unit_config(case, scheme, vstar, n, periods)
 
-        def compute() -> dict:
+        def compute(checkpoint) -> dict:
             if not flows:
                 flows.append(make_solver(case, "euler3d"))
-            return response_run(case, flows[0], scheme, vstar, n, periods, config=cfg)
+            return response_run(case, flows[0], scheme, vstar, n, periods, checkpoint=checkpoint)
 
-        rec = ctx.unit("response-3d", cfg, compute)
+        rec = stored_response(ctx, cfg, compute)
         ctx.progress(f"{scheme} N = {n}: {rec['status']}, {rec['steps']} steps, {rec['wall_time_s']:.0f} s"
                      f"{' (stored)' if rec['reused'] else ''}")
         return dict(rec, scheme=scheme, n_per_period=n)
