@@ -64,7 +64,8 @@ def execute_unit(config: dict, registry=None, runs: str | None = None, case_sour
     Returns ``{"result": dict, "arrays": dict}`` for a unit that ran (a run that diverges is a result).
     With ``runs`` (a store's root on a disk this worker shares with the sweep), a flutter search keeps
     each run there as it finishes (kind ``flutter-run``: the unit's configuration and the run's ``vstar``,
-    its summary and its history), so a search stopped part way resumes from its runs.  ``case_source``:
+    its summary and its history), so a search stopped part way resumes from its runs, and a stability
+    run keeps its result in the cache until the sweep has stored it.  ``case_source``:
     the case file, where the registry has no case of that name (:func:`~benchsuite.sweep.plan.case_from_config`).
     ``notes``: a flutter search prints a line on stderr as each of its runs ends (a sweep writing to a
     log, where a unit of an hour would otherwise say nothing until its end).
@@ -167,8 +168,8 @@ def _execute_unit(config: dict, registry=None, runs: str | None = None, case_sou
             from benchsuite.resume import run_checkpoint
 
             c1 = time.process_time()
-            checkpoint = run_checkpoint("stability", config)   # a killed run goes on from its save,
-            checkpoint.hold = True                             # and keeps its result until the sweep stores it
+            checkpoint = run_checkpoint("stability", config)   # a killed run goes on from its save and, on
+            checkpoint.hold = runs is not None                 # the sweep's disk, keeps its result till stored
             resp = simulate(case, flow, scheme_cls, vstar=config["vstar"], n_per_period=config["n_per_period"],
                             periods=config["periods"], q0=q0, qdot0=qd0, registry=reg,
                             divergence_factor=config["divergence_factor"], checkpoint=checkpoint)
