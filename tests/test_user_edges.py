@@ -257,6 +257,41 @@ def test_the_plan_takes_each_n_s_cost_and_resumes_a_search_from_its_stored_runs(
     assert _unit_seconds(other, done, None, reg) == pytest.approx(1 * 250 * 2.0)
 
 
+def test_the_plan_counts_a_search_s_runs_from_the_searches_that_started_as_near_their_roots(tmp_path):
+    """A search started near its expected root (the same scheme's stored root at the nearest N) is
+    planned at the runs of the stored searches that started about as near theirs (within a factor of
+    3 in relative distance, 1e-4 the least), not at the median of all: the AGARD sweep's HLM4 at
+    N = 100, started 3e-5 from N = 50's root, took 2 runs where the median of all was 4, and its plan
+    of 4 missed the factor of 2.  By hand: searches from 1e-5 (2 runs), 2e-3 and 4e-3 (4, 6), 0.2 (9)."""
+    from benchsuite.plugins import default_registry
+    from benchsuite.store import ResultsStore
+    from benchsuite.sweep.estimate import _unit_seconds, stored_costs
+
+    store = ResultsStore(tmp_path)
+    _record(store, 50, vstar=0.30, wall_time_s=500.0, fluid_solves=500)                          # 1 s a solve
+
+    def search(scheme, n, start, root, runs):
+        cfg = dict(kind="flutter", case={"name": "c"}, solver={"name": "s", "settings": {}}, scheme=scheme,
+                   n_per_period=n, periods=10.0, vstar_guess=start)
+        store.save(cfg, dict(status="ok", flutter_speed_index=root, runs=[{}] * runs, unit_wall_time_s=1.0))
+        return cfg
+
+    search("hlm4", 50, 0.400004, 0.4, 2)
+    search("ia-rk", 50, 0.4008, 0.4, 4)
+    search("hlm2", 50, 0.4016, 0.4, 6)
+    search("ca-rk", 50, 0.48, 0.4, 9)
+    c = stored_costs(store, "c", "s", {})
+    assert c.runs_per_search == 5.0                                     # the median of all: 2, 4, 6, 9
+    fine = lambda scheme, start: dict(kind="flutter", case={"name": "c"}, solver={"name": "s", "settings": {}},
+                                      scheme=scheme, n_per_period=100, periods=10.0, vstar_guess=start)
+    assert c.expected_runs(fine("hlm4", 0.40001)) == 2.0                # 2.5e-5 from N = 50's root: as hlm4's
+    assert c.expected_runs(fine("ia-rk", 0.4012)) == 5.0                # 3e-3: the 2e-3 and 4e-3 searches
+    assert c.expected_runs(fine("ca-rk", 0.44)) == 9.0                  # 0.1: the 0.2 search alone
+    assert c.expected_runs(fine("hlm4", 0.412)) == 5.0                  # 3e-2: none alike, all of them
+    assert c.expected_runs(fine("ealm2", 0.4)) == 5.0                   # no root of its own: all of them
+    assert _unit_seconds(fine("hlm4", 0.40001), c, None, default_registry()) == pytest.approx(2 * 1000 * 1.0)
+
+
 def test_the_plan_times_a_sweep_from_runs_on_as_many_threads_as_its_workers_give(tmp_path):
     """A flow solver with threads of its own (Taichi's) runs on its worker's share of the cores: the
     plan takes the stored runs on as many threads (their ``threads``, or for older runs CPU over wall

@@ -12,9 +12,12 @@ takes at that N: an implicit Adams scheme's step (two solves) costs twice an exp
   against 63 at 25 on the AGARD wing), else from the flow solver's own ``step_seconds()`` (a
   figure measured on the solver's development machine, said so), else are unknown.
 * Runs a search takes: the median of the stored searches that found a root (a search where every
-  run diverged costs a fraction of whole runs and says nothing of the rest), else
-  ``RUNS_PER_SEARCH``; less the whole-run equivalents (fluid solves over a whole run's) of the
-  runs the unit's own search has stored already (it resumes from them), at least one.
+  run diverged costs a fraction of whole runs and says nothing of the rest) and started about as far
+  from it as this one starts from its expected root (the same scheme's stored root at the nearest N:
+  a relative distance within a factor of ``SEED_FACTOR``, distances below ``SEED_FLOOR`` counted as
+  it; on the AGARD wing a start 3e-5 from the root took 2 runs, 1.5e-3 to 5e-3 took 4, 0.15 took 7),
+  else of all of them, else ``RUNS_PER_SEARCH``; less the whole-run equivalents (fluid solves over a
+  whole run's) of the runs the unit's own search has stored already (it resumes from them), at least one.
 
 The stability scans plan their N as verdicts come in, so the plan counts the units needed now and
 says that more follow.
@@ -35,6 +38,11 @@ from benchsuite.sweep.planner import Planner
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
 #: theodorsen: 3-6 runs a search, a median of 4).
 RUNS_PER_SEARCH = 4.0
+#: Stored searches count as alike when their starts' relative distances from their roots are within
+#: this factor of each other ...
+SEED_FACTOR = 3.0
+#: ... distances below this one (the searches' usual tolerance) being no different from it.
+SEED_FLOOR = 1e-4
 
 
 @dataclass
@@ -116,6 +124,19 @@ class StoredCosts:
     per_solve: dict = field(default_factory=dict)    # threads -> {N -> seconds a fluid solve (medians)}
     runs_per_search: float = RUNS_PER_SEARCH         # whole runs a search that finds a root takes
     done: dict = field(default_factory=dict)         # a search's key -> fluid solves of its stored runs
+    searches: list = field(default_factory=list)     # (its start's relative distance from its root, runs)
+    roots: dict = field(default_factory=dict)        # (scheme, N) -> a stored search's root
+
+    def expected_runs(self, cfg: dict) -> float:
+        """The whole runs the search ``cfg`` is expected to take (module notes)."""
+        ns = [m for (sch, m) in self.roots if sch == cfg["scheme"] and m != cfg["n_per_period"]]
+        start = cfg.get("vstar_guess")
+        if not ns or start is None or not self.searches:
+            return self.runs_per_search
+        near = min(ns, key=lambda m: (abs(math.log(m / cfg["n_per_period"])), m))
+        d = seed_distance(start, self.roots[(cfg["scheme"], near)])
+        alike = [runs for dd, runs in self.searches if abs(math.log(dd / d)) <= math.log(SEED_FACTOR)]
+        return float(statistics.median(alike)) if alike else self.runs_per_search
 
     def basis_threads(self, threads: int) -> int | None:
         """The stored runs' thread count an estimate for ``threads`` uses: the same where stored, else
@@ -161,6 +182,11 @@ def _interpolated(by_n: dict, n: float) -> float:
     return (1.0 - w) * by_n[a] + w * by_n[b]
 
 
+def seed_distance(start: float, root: float) -> float:
+    """How far a search starts from its root, relative to it, at least :data:`SEED_FLOOR`."""
+    return max(abs(float(start) - float(root)) / abs(float(root)), SEED_FLOOR)
+
+
 def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) -> StoredCosts:
     """:class:`StoredCosts` from the stored records of one case and solver with the same settings."""
     by_n: dict[tuple[int, int], list[float]] = {}
@@ -179,8 +205,13 @@ def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) ->
         kind = cfg.get("kind")
         t = res.get("wall_time_s" if kind == "flutter-run" else "unit_wall_time_s")
         if kind == "flutter":
-            if res.get("flutter_speed_index") is not None:
+            root = res.get("flutter_speed_index")
+            if root is not None:
                 runs.append(len(res.get("runs", [])))
+                if "scheme" in cfg and "n_per_period" in cfg:
+                    out.roots[(cfg["scheme"], int(cfg["n_per_period"]))] = float(root)
+                if cfg.get("vstar_guess") is not None:
+                    out.searches.append((seed_distance(cfg["vstar_guess"], root), len(res.get("runs", []))))
             solves = sum(r.get("fluid_solves", 0) for r in res.get("runs", []))
             threads = max((run_threads(r) for r in res.get("runs", [])), default=1)
         else:
@@ -208,7 +239,7 @@ def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, regist
     whole = _whole_run_solves(cfg, registry)
     if cfg["kind"] != "flutter":
         return whole * sec
-    left = max(costs.runs_per_search - costs.done.get(search_key(cfg), 0.0) / whole, 1.0)
+    left = max(costs.expected_runs(cfg) - costs.done.get(search_key(cfg), 0.0) / whole, 1.0)
     return left * whole * sec
 
 
@@ -275,4 +306,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "stored_costs"]
+__all__ = ["SEED_FACTOR", "SEED_FLOOR", "THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "seed_distance", "stored_costs"]
