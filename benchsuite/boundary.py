@@ -67,7 +67,7 @@ def _without_response(run: dict) -> dict:
 
 def _stored_run(ctx: StudyContext, cfg: dict, run: Callable) -> dict:
     """One run of a search as the study's stored unit ``cfg``, resumable until it is stored."""
-    with until_stored("flutter-run", cfg) as checkpoint:
+    with until_stored("flutter-run", cfg, fresh=ctx.force) as checkpoint:
         return ctx.unit("flutter-run", cfg, lambda: _without_response(run(checkpoint)))
 
 

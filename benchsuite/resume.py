@@ -14,7 +14,8 @@ work, times, status; no flow state), which a later call of the same run returns 
 the caller removes it once it has stored the result (:func:`until_stored`, :func:`forget`), so that
 a kill between the end of a run and the storing of its result loses nothing.  A file of another
 key, or one that cannot be read, is ignored (and replaced at the next save); a temporary file left
-by a kill during a save goes at the next save.
+by a kill during a save goes at a later save, once it is an hour old (a younger one may be another
+process's save in progress).
 
 The files live in the cache (``$BENCHSUITE_CACHE_DIR/runs/``), not in a results store: a 3D flow
 state is megabytes, and a checkpoint is a convenience of one machine, never a result.
@@ -38,6 +39,8 @@ LOG = logging.getLogger("benchsuite.resume")   # a sweep hands the ``benchsuite`
 #: seconds of a run between two saves, unless ``$BENCHSUITE_CHECKPOINT_S`` says otherwise (``0``: after
 #: every step; ``inf``: never)
 EVERY_S = 600.0
+#: seconds after which a save's temporary file is taken for one a kill left behind
+STALE_TMP_S = 3600.0
 
 
 class RunCheckpoint:
@@ -87,8 +90,7 @@ class RunCheckpoint:
         tmp = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            for stale in self.path.parent.glob(f".{self.path.name}.*.tmp"):   # a kill during an earlier save
-                stale.unlink(missing_ok=True)
+            _prune_temporary(self.path)
             fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data)
@@ -121,16 +123,19 @@ class RunCheckpoint:
                               "scheme": [type(scheme).__qualname__, layout(state)]},
                    "commit": git_commit()})
 
-    def save_end(self, last: int, E, F, done: tuple, wall_s: float, cpu_s: float, status: str, reason: str) -> None:
+    def save_end(self, last: int, scheme, E, F, done: tuple, wall_s: float, cpu_s: float, status: str,
+                 reason: str) -> None:
         """The run ended at step ``last`` with ``status`` and ``reason``: keep its result (no flow
-        state) where the checkpoint holds, else remove the file."""
+        state; the scheme's, for its start-up counts) where the checkpoint holds, else remove the
+        file.  Tried even where a mid-run save failed: this one is small and plain."""
         from benchsuite.provenance import git_commit
 
-        if not (self.hold and self.enabled):
+        if not self.hold:
             return self.clear()
+        self.enabled = True
         self.save({"step": int(last), "ended": [str(status), str(reason), int(last)], "E": E[:last + 1].copy(),
-                   "F": F[:last + 1].copy(), "counters": tuple(done), "wall": float(wall_s), "cpu": float(cpu_s),
-                   "commit": git_commit()})
+                   "F": F[:last + 1].copy(), "scheme": _scheme_state(scheme), "counters": tuple(done),
+                   "wall": float(wall_s), "cpu": float(cpu_s), "commit": git_commit()})
 
     def resume(self, flow, scheme, E, F) -> dict | None:
         """Restore a saved run into the set-up ``flow`` and ``scheme`` and the histories ``E``, ``F``
@@ -142,6 +147,7 @@ class RunCheckpoint:
         if saved is None:
             return None
         if "ended" in saved and len(saved["E"]) <= len(E):    # the run's result, kept until it is stored
+            vars(scheme).update(saved.get("scheme", {}))
             n = len(saved["E"])
             E[:n], F[:n] = saved["E"], saved["F"]
             return saved
@@ -166,12 +172,26 @@ class RunCheckpoint:
             LOG.warning(f"{self.path}: could not remove a run checkpoint ({exc})")
 
 
+def _prune_temporary(path: Path) -> None:
+    """Remove the temporary files of ``path``'s saves that a kill left (an hour old or more)."""
+    now = time.time()
+    for stale in path.parent.glob(f".{path.name}.*.tmp"):
+        try:
+            if now - stale.stat().st_mtime >= STALE_TMP_S:
+                stale.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
 @contextmanager
-def until_stored(kind: str, config: dict, **kwargs: Any) -> Iterator[RunCheckpoint]:
+def until_stored(kind: str, config: dict, fresh: bool = False, **kwargs: Any) -> Iterator[RunCheckpoint]:
     """The holding checkpoint of a run (:func:`run_checkpoint`), removed when the body (the run and
     the storing of its result) returns; kept where it raises or is interrupted, so that the next call
-    resumes the run, or takes its result, from it."""
+    resumes the run, or takes its result, from it.  ``fresh`` (a recomputation asked for, ``--force``)
+    drops any earlier save first: the run starts over."""
     ck = run_checkpoint(kind, config, **kwargs)
+    if fresh:
+        ck.clear()
     ck.hold = True
     yield ck
     ck.clear()

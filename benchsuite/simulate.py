@@ -270,7 +270,8 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
         c0 = tuple(now - done for now, done in zip(_work(flow), before["counters"]))
     cpu0 = time.process_time()
     start = 1 if before is None else before["step"] + 1
-    if before is not None and "ended" in before:    # it ended before its result was stored: no step to take
+    ended = before is not None and "ended" in before
+    if ended:                                 # it ended before its result was stored: no step to take
         status, reason, last = before["ended"][0], before["ended"][1], int(before["ended"][2])
         start = nsteps + 1
     for k in range(start, nsteps + 1):
@@ -297,8 +298,8 @@ def simulate(case: Case | str, solver: str | FlowSolver | None = None, scheme: s
                                 time.perf_counter() - wall0 + earlier[0], time.process_time() - cpu0 + earlier[1])
     wall = time.perf_counter() - wall0 + (0.0 if before is None else before["wall"])
     c1 = _work(flow)
-    if checkpoint is not None:                # its result kept until stored (a holding checkpoint), else gone
-        checkpoint.save_end(last, E, F, tuple(a - b for a, b in zip(c1, c0)), wall,
+    if checkpoint is not None and not (ended and checkpoint.hold):   # a held result stays as it was saved
+        checkpoint.save_end(last, sch, E, F, tuple(a - b for a, b in zip(c1, c0)), wall,
                             time.process_time() - cpu0 + (0.0 if before is None else before["cpu"]), status, reason)
     sl = slice(0, last + 1)
     return Response(

@@ -178,25 +178,38 @@ def test_a_run_stopped_part_way_resumes_from_its_checkpoint_bit_for_bit(tmp_path
 
 
 @pytest.mark.parametrize("vstar, status", [(0.45, "ok"), (0.9, "diverged")])
-def test_a_holding_checkpoint_keeps_the_result_until_the_caller_has_stored_it(tmp_path, vstar, status):
+def test_a_holding_checkpoint_keeps_the_result_until_the_caller_has_stored_it(tmp_path, monkeypatch, vstar, status):
     """A holding checkpoint's run leaves, at its end, a small record of its result (no flow state)
     that the same run, called again as after a kill before its result was stored, returns without a
     step: the same histories, status, reason and work.  A completed run (V* 0.45, below the typical
     section's flutter speed) and a diverged one (V* 0.9, twice it, with a low divergence factor)
-    alike; a temporary file of a killed save goes at the next save; ``until_stored`` removes the file
-    when its body returns, and keeps it when the body raises."""
+    alike; a temporary file of a killed save goes at a later save once an hour old (a younger one may
+    be another process's save in progress); ``until_stored`` removes the file when its body returns,
+    keeps it when the body raises, and with ``fresh`` drops an earlier save first."""
+    import os
+    import time
+
     from benchsuite.resume import RunCheckpoint, until_stored
 
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
     args = dict(vstar=vstar, n_per_period=40, periods=6, divergence_factor=3.0)
     whole = simulate("typical-section", "theodorsen", "hlm4", **args)
-    assert whole.status == status
+    assert whole.status == status and whole.startup_fluid_solves > 0
     path = tmp_path / "run.pkl"
-    stale = tmp_path / ".run.pkl.x1y2.tmp"
+    stale, young = tmp_path / ".run.pkl.x1y2.tmp", tmp_path / ".run.pkl.z3w4.tmp"
     stale.write_bytes(b"a save cut short")
+    young.write_bytes(b"a save in progress")
+    os.utime(stale, (time.time() - 7200, time.time() - 7200))
     ck = RunCheckpoint(path, "a", every_steps=50)
     ck.hold = True
     first = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=ck)
-    assert path.exists() and not stale.exists() and path.stat().st_size < 50_000
+    assert path.exists() and not stale.exists() and young.exists() and path.stat().st_size < 50_000
+    kept = path.read_bytes()
+    held = RunCheckpoint(path, "a")
+    held.hold = True
+    assert simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=held).startup_fluid_solves == \
+        whole.startup_fluid_solves
+    assert path.read_bytes() == kept                              # a held result is not saved over
     calls = []
     again = simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=RunCheckpoint(path, "a"),
                      on_step=lambda *a: calls.append(a))
@@ -205,7 +218,8 @@ def test_a_holding_checkpoint_keeps_the_result_until_the_caller_has_stored_it(tm
     assert again.extra["resumed_at_step"] == len(whole.t) - 1
     np.testing.assert_array_equal(again.q, whole.q)
     np.testing.assert_array_equal(again.F, whole.F)
-    assert (again.fluid_solves, again.pseudo_iterations) == (whole.fluid_solves, whole.pseudo_iterations)
+    assert (again.fluid_solves, again.pseudo_iterations, again.startup_fluid_solves) == \
+        (whole.fluid_solves, whole.pseudo_iterations, whole.startup_fluid_solves)
     assert not path.exists()                                     # a plain checkpoint clears at the run's end
 
     with pytest.raises(RuntimeError):
@@ -213,8 +227,10 @@ def test_a_holding_checkpoint_keeps_the_result_until_the_caller_has_stored_it(tm
             simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=held)
             raise RuntimeError("killed before the result was stored")
     assert held.path.exists()
-    with until_stored("run", {"v": vstar}) as held:
+    with until_stored("run", {"v": vstar}, fresh=True) as held:
+        assert not held.path.exists()                            # --force: the run starts over
         simulate("typical-section", "theodorsen", "hlm4", **args, checkpoint=held)
+        assert held.path.exists()
     assert not held.path.exists()
 
 

@@ -306,10 +306,27 @@ def test_without_an_exact_reference_a_scheme_unstable_at_every_n_is_never_stable
 def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path, monkeypatch):
     """The bisection ends where the verdict changes: HLM2 passes at its limit and fails one below it
     (a direct scan of every N is issue 19's spectral-radius check).  Each stability run keeps its
-    result in the cache until the sweep has stored it; then the cache holds none."""
+    result in the cache until the sweep has stored it (a sweep killed in between, here by a store
+    that fails, leaves it, and the next sweep takes it); then the cache holds none."""
+    import pickle
+
     monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
     plan = small_plan(schemes=["hlm2"], tables="stability")
-    out = run_sweep(plan, ResultsStore(tmp_path / "res"), SerialExecutor())
+    store = ResultsStore(tmp_path / "res")
+    save = store.save
+
+    def killed(cfg, *a, **k):
+        if cfg.get("kind") == "stability":
+            raise KeyboardInterrupt
+        return save(cfg, *a, **k)
+
+    monkeypatch.setattr(store, "save", killed)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(plan, store, SerialExecutor())
+    left = list((tmp_path / "cache").glob("runs/stability-*.pkl"))
+    assert len(left) == 1 and "ended" in pickle.loads(left[0].read_bytes())
+    monkeypatch.setattr(store, "save", save)
+    out = run_sweep(plan, store, SerialExecutor())
     assert not list((tmp_path / "cache").glob("runs/*.pkl"))
     ss = out.analysis.stability["hlm2"]
     passed = {n: p for n, _, p in ss.trail}

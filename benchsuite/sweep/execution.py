@@ -230,6 +230,8 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             failures[key] = (cfg, err)
             known[key] = store.save(cfg, {"status": "failed", "error": err, "traceback": detail},
                                     None, {**provenance(), "executor": out.executor})
+            if cfg["kind"] == "stability":   # a retry runs it again, not its failed ending
+                forget("stability", cfg)
             bar.unit(f"{len(known)}/{len(known) + len(queued)} done: {unit_label(cfg)}: failed: {err}")
         if key in claims:                    # stored first: whoever claims it next finds the record
             claims.pop(key).release()
@@ -276,6 +278,9 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
 
     def submit(key: str) -> None:
         import functools
+
+        if force and configs[key]["kind"] == "stability":   # recomputed: from its start, not an earlier save
+            forget("stability", configs[key])
 
         fn = functools.partial(execute_unit, runs=runs, case_source=plan.get("case_source"), notes=bar.lines)
         if getattr(executor, "kind", "") == "serial" and registry is not default_registry():

@@ -111,7 +111,7 @@ def stored_response(ctx, cfg: dict, run) -> dict:
     resumable from the cache until its result is stored."""
     from benchsuite.resume import until_stored
 
-    with until_stored("response-3d", cfg) as checkpoint:
+    with until_stored("response-3d", cfg, fresh=ctx.force) as checkpoint:
         return ctx.unit("response-3d", cfg, lambda: run(checkpoint))
 
 
