@@ -154,8 +154,11 @@ def volume_modes(mesh, wall: NDArray) -> NDArray:
     return out
 
 
-def deform(X0: NDArray, fields: NDArray, q, where: str = "") -> NDArray:
-    """The grid at modal amplitudes ``q``, :math:`X = X_0 + \\sum_i q_i \\xi_i`, checked for folded cells.
+def deform(X0: NDArray, fields: NDArray, q, where: str = "", check: bool = True) -> NDArray:
+    """The grid at modal amplitudes ``q``, :math:`X = X_0 + \\sum_i q_i \\xi_i`, checked for folded cells
+    (``check``; the solver's physical steps leave it to the kernels' own check of the moved grid:
+    this one's numpy volumes took 83 ms a step on the coarse mesh, median of 7, measured beside a
+    two-thread 3D run, where a step takes 2.0-2.6 s).
 
     Raises
     ------
@@ -166,14 +169,21 @@ def deform(X0: NDArray, fields: NDArray, q, where: str = "") -> NDArray:
     if q.shape != (fields.shape[0],):
         raise BenchsuiteError(f"euler3d: {fields.shape[0]} modal amplitudes expected, got {q.shape}")
     X = X0 + np.tensordot(q, fields, axes=1)
+    if not check:
+        return X
     vol = cell_volumes(X)
     bad = int(np.argmin(vol))
     if vol.flat[bad] <= 0.0:
         i, j, k = np.unravel_index(bad, vol.shape)
-        amps = ", ".join(f"{v:.4g}" for v in q)
-        raise BenchsuiteError(f"euler3d: the mesh folds at modal amplitudes q = [{amps}]{' ' + where if where else ''}: "
-                              f"cell ({i}, {j}, {k}) has volume {vol.flat[bad]:.3g} (the deformation is too large for the grid)")
+        raise BenchsuiteError(f"{folds_text(q, where)}: cell ({i}, {j}, {k}) has volume {vol.flat[bad]:.3g} "
+                              "(the deformation is too large for the grid)")
     return X
+
+
+def folds_text(q, where: str = "") -> str:
+    """``euler3d: the mesh folds at modal amplitudes q = [...] at ...``: the start of a folded grid's error."""
+    amps = ", ".join(f"{v:.4g}" for v in np.asarray(q, dtype=float))
+    return f"euler3d: the mesh folds at modal amplitudes q = [{amps}]{' ' + where if where else ''}"
 
 
 def case_mode_fields(case, mesh, kernel: str = "thin_plate_spline") -> tuple[NDArray, NDArray]:

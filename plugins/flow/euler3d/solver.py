@@ -331,8 +331,8 @@ class Euler3D(DualTimeSolver):
 
     # --- one physical step ----------------------------------------------------------------------
     def _bdf_step(self, q: NDArray) -> NDArray:
-        from benchsuite_plugins.flow.euler3d.kernels import BDF_SWEPT_WEIGHTS
-        from benchsuite_plugins.flow.euler3d.modes import deform
+        from benchsuite_plugins.flow.euler3d.kernels import BDF_SWEPT_WEIGHTS, FoldedCellError
+        from benchsuite_plugins.flow.euler3d.modes import deform, folds_text
 
         s = self.settings
         k = self.kernels
@@ -343,8 +343,11 @@ class Euler3D(DualTimeSolver):
         used = 1 if bdf.phi == 1.0 else (2 if bdf.phi == 1.5 else 3)
         extrapolate = int(s["extrapolation"]) if run["steps"] >= 2 else 0
         k.new_step(bdf.c1, bdf.c2, bdf.c3, extrapolate)
-        X = deform(self.mesh.X, self.fields, q, where=f"at physical step {step}")
-        self.mg.move_grid(X)
+        X = deform(self.mesh.X, self.fields, q, check=False)
+        try:
+            self.mg.move_grid(X)               # checks every level's volumes
+        except FoldedCellError as exc:
+            raise BenchsuiteError(f"{folds_text(q, f'at physical step {step}')}: {exc}") from None
         self._X = X
         inv_dt = 1.0 / run["dt"]
         self.mg.face_speeds(*BDF_SWEPT_WEIGHTS[used], inv_dt)
