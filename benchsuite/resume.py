@@ -18,7 +18,10 @@ by a kill during a save goes at a later save, once it is an hour old (a younger 
 process's save in progress).
 
 The files live in the cache (``$BENCHSUITE_CACHE_DIR/runs/``), not in a results store: a 3D flow
-state is megabytes, and a checkpoint is a convenience of one machine, never a result.
+state is megabytes, and a checkpoint is a convenience of one machine, never a result.  Beside each
+save of a run that says what it is (:func:`run_checkpoint`'s ``config``) a small JSON file says how
+far it got (its configuration, step, steps and fluid solves so far), so that a sweep's plan counts
+the work a stopped run has left for the next call (:func:`saved_progress`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["RunCheckpoint", "fits", "forget", "layout", "run_checkpoint", "until_stored"]
+__all__ = ["RunCheckpoint", "fits", "forget", "layout", "run_checkpoint", "saved_progress", "until_stored"]
 
 LOG = logging.getLogger("benchsuite.resume")   # a sweep hands the ``benchsuite`` logger's warnings back
 
@@ -47,8 +50,8 @@ class RunCheckpoint:
     """Where one run saves its state and when (module notes)."""
 
     def __init__(self, path: str | Path, key: str, every_s: float = EVERY_S, every_steps: int | None = None,
-                 clock: Callable[[], float] = time.perf_counter) -> None:
-        self.path, self.key = Path(path), str(key)
+                 clock: Callable[[], float] = time.perf_counter, about: dict | None = None) -> None:
+        self.path, self.key, self.about = Path(path), str(key), about
         self.every_s, self.every_steps, self.clock = float(every_s), every_steps, clock
         self._last = clock()
         self.saves = 0
@@ -97,6 +100,8 @@ class RunCheckpoint:
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, self.path)
+            if self.about is not None:
+                self._write_progress(state)
         except OSError as exc:
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
@@ -108,6 +113,19 @@ class RunCheckpoint:
         self._last = self.clock()
         self.saves += 1
 
+    @property
+    def progress_path(self) -> Path:
+        return self.path.with_suffix(".json")
+
+    def _write_progress(self, state: dict) -> None:
+        import json
+
+        doc = {"about": self.about, "step": int(state.get("step", 0)), "steps": int(state.get("steps", 0)),
+               "fluid_solves": float((state.get("counters") or (0,))[0]), "ended": "ended" in state}
+        tmp = self.progress_path.with_name(f".{self.progress_path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(doc, sort_keys=True, default=str))
+        os.replace(tmp, self.progress_path)
+
     # -- a coupled run's state ------------------------------------------------------------------
     def save_run(self, step: int, flow, scheme, E, F, done: tuple, wall_s: float, cpu_s: float) -> None:
         """Save a run after ``step``: the flow's and the scheme's state, the histories up to it, the
@@ -117,7 +135,7 @@ class RunCheckpoint:
 
         token = flow.checkpoint()
         state = _scheme_state(scheme)
-        self.save({"step": int(step), "flow": token, "scheme": state, "E": E[:step + 1].copy(),
+        self.save({"step": int(step), "steps": len(E) - 1, "flow": token, "scheme": state, "E": E[:step + 1].copy(),
                    "F": F[:step + 1].copy(), "counters": tuple(done), "wall": float(wall_s), "cpu": float(cpu_s),
                    "layout": {"flow": [type(flow).__qualname__, layout(token)],
                               "scheme": [type(scheme).__qualname__, layout(state)]},
@@ -133,7 +151,8 @@ class RunCheckpoint:
         if not self.hold:
             return self.clear()
         self.enabled = True
-        self.save({"step": int(last), "ended": [str(status), str(reason), int(last)], "E": E[:last + 1].copy(),
+        self.save({"step": int(last), "steps": len(E) - 1, "ended": [str(status), str(reason), int(last)],
+                   "E": E[:last + 1].copy(),
                    "F": F[:last + 1].copy(), "scheme": _scheme_state(scheme), "counters": tuple(done),
                    "wall": float(wall_s), "cpu": float(cpu_s), "commit": git_commit()})
 
@@ -168,6 +187,7 @@ class RunCheckpoint:
         """The run ended: its file goes."""
         try:
             self.path.unlink(missing_ok=True)
+            self.progress_path.unlink(missing_ok=True)
         except OSError as exc:
             LOG.warning(f"{self.path}: could not remove a run checkpoint ({exc})")
 
@@ -251,4 +271,26 @@ def run_checkpoint(kind: str, config: dict, **kwargs: Any) -> RunCheckpoint:
     except OSError as exc:                 # no cache to be had: the run is not resumable, and says so
         where = Path(tempfile.gettempdir()) / "benchsuite-runs"
         LOG.warning(f"no cache for run checkpoints ({exc}); using {where}")
-    return RunCheckpoint(where / f"{key}.pkl", key, **kwargs)
+    return RunCheckpoint(where / f"{key}.pkl", key, about=config, **kwargs)
+
+
+def saved_progress() -> list[dict]:
+    """How far each run saved in this machine's cache got: ``{"about": its configuration, "step",
+    "steps", "fluid_solves", "ended"}`` (the files beside the saves; none where the cache has none)."""
+    import json
+
+    from benchsuite.config import cache_dir
+
+    try:
+        folder = cache_dir() / "runs"
+    except OSError:
+        return []
+    out = []
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(doc, dict) and isinstance(doc.get("about"), dict) and path.with_suffix(".pkl").exists():
+            out.append(doc)
+    return out

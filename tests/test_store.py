@@ -244,6 +244,44 @@ def test_a_search_run_stopped_part_way_goes_on_from_its_save(tmp_path, monkeypat
     assert not list((tmp_path / "cache" / "runs").glob("*.pkl"))
 
 
+def test_a_run_saved_part_way_counts_as_its_search_s_done_work_in_the_plan(tmp_path, monkeypatch):
+    """A search's run stopped after its save at step 60 leaves, beside the save, what it is and how far
+    it got; the plan's costs count its fluid solves as its search's work done (so a piece that
+    resumes it is planned at what is left), and nothing once the run is stored."""
+    from benchsuite.flutter import run_summary
+    from benchsuite.resume import saved_progress
+    from benchsuite.simulate import simulate
+    from benchsuite.store import search_key, stored_runs
+    from benchsuite.sweep.estimate import stored_costs
+
+    monkeypatch.setenv("BENCHSUITE_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("BENCHSUITE_CHECKPOINT_S", "0")
+    base = {"case": {"name": "typical-section"}, "solver": {"name": "theodorsen", "settings": {}}, "scheme": "hlm4",
+            "n_per_period": 40, "periods": 3}
+    store = ResultsStore(tmp_path / "res")
+    cache = stored_runs(store, base)
+    solves = {}
+
+    def compute(checkpoint=None, stop=None):
+        def halt(k, total, e, counters):
+            solves[k] = counters.fluid_solves
+            if k == stop:
+                raise KeyboardInterrupt
+        r = simulate("typical-section", "theodorsen", "hlm4", vstar=0.45, n_per_period=40, periods=3,
+                     checkpoint=checkpoint, on_step=halt)
+        return dict(run_summary(r, 0.0), period=r.period)
+
+    with pytest.raises(KeyboardInterrupt):
+        cache(0.45, lambda checkpoint=None: compute(checkpoint, stop=61))
+    (doc,) = saved_progress()
+    assert (doc["step"], doc["steps"], doc["about"]["vstar"]) == (60, 120, 0.45)
+    costs = stored_costs(store, "typical-section", "theodorsen", {}, saved_progress())
+    assert 60 <= doc["fluid_solves"] <= solves[60]              # a solve a step, and the start's
+    assert costs.done[search_key(base)] == doc["fluid_solves"]
+    cache(0.45, compute)
+    assert saved_progress() == [] and not list((tmp_path / "cache" / "runs").glob("*"))
+
+
 def test_a_search_run_killed_after_its_end_but_before_it_was_stored_is_not_run_again(tmp_path, monkeypatch):
     """A run that completed but whose record could not be stored (here the store's ``save`` fails, as
     a kill in that window would leave it) keeps its result in the cache; the run asked again takes it

@@ -17,7 +17,9 @@ takes at that N: an implicit Adams scheme's step (two solves) costs twice an exp
   a relative distance within a factor of ``SEED_FACTOR``, distances below ``SEED_FLOOR`` counted as
   it; on the AGARD wing a start 3e-5 from the root took 2 runs, 1.5e-3 to 5e-3 took 4, 0.15 took 7),
   else of all of them, else ``RUNS_PER_SEARCH``; less the whole-run equivalents (fluid solves over a
-  whole run's) of the runs the unit's own search has stored already (it resumes from them), at least one.
+  whole run's) of the runs the unit's own search has stored already (it resumes from them) and of the
+  run it has saved part way in this machine's cache (:func:`benchsuite.resume.saved_progress`: it goes on
+  from there), at least one.
 
 The stability scans plan their N as verdicts come in, so the plan counts the units needed now and
 says that more follow.
@@ -187,8 +189,11 @@ def seed_distance(start: float, root: float) -> float:
     return max(abs(float(start) - float(root)) / abs(float(root)), SEED_FLOOR)
 
 
-def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) -> StoredCosts:
-    """:class:`StoredCosts` from the stored records of one case and solver with the same settings."""
+def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict,
+                 progress: list[dict] | None = None) -> StoredCosts:
+    """:class:`StoredCosts` from the stored records of one case and solver with the same settings, and
+    from ``progress`` (:func:`~benchsuite.resume.saved_progress`: the runs saved part way in the cache,
+    their fluid solves so far counted as their searches' done work)."""
     by_n: dict[tuple[int, int], list[float]] = {}
     by_unit: dict[tuple[int, int], list[float]] = {}
     runs: list[int] = []
@@ -224,6 +229,12 @@ def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict) ->
             # a search's own runs where they are stored (a worker without the store's disk keeps none)
             into = by_unit if kind == "flutter" else by_n
             into.setdefault((threads, int(cfg["n_per_period"])), []).append(float(t) / float(solves))
+    for doc in progress or []:
+        about = doc["about"]
+        if (about.get("kind") == "flutter-run" and about.get("case", {}).get("name") == case
+                and about.get("solver", {}).get("name") == solver and about["solver"].get("settings") == settings):
+            key = search_key(about)
+            out.done[key] = out.done.get(key, 0.0) + float(doc.get("fluid_solves", 0.0))
     for (threads, n), v in {**by_unit, **by_n}.items():
         out.per_solve.setdefault(threads, {})[n] = statistics.median(v)
     if runs:
@@ -274,7 +285,9 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     out.elsewhere = sum(store.claim_holder(c) is not None for c in out.needed)
     out.adaptive = "stability" in plan["tables"] and not an.complete
     case, solver = plan["case"]["name"], plan["solver"]["name"]
-    costs = stored_costs(store, case, solver, plan["solver"]["settings"])
+    from benchsuite.resume import saved_progress
+
+    costs = stored_costs(store, case, solver, plan["solver"]["settings"], saved_progress())
     hint = None
     solver_cls = registry.solver(solver)
     threads = int(solver_cls.planned_threads(worker_threads(workers) if workers else (os.cpu_count() or 1),
