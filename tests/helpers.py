@@ -65,3 +65,18 @@ def decays_at(scheme: str, n: int, vstar_fraction: float = 0.9, periods: float =
 
 
 __all__ += ["decays_at"]
+
+
+def stopping_at(k: int, real):
+    """``real`` that raises ``RuntimeError("stopped")`` at its ``k``-th call (a search stopped part
+    way); ``calls`` on it counts the calls."""
+    calls = []
+
+    def wrapped(*a, **kw):
+        calls.append(1)
+        if len(calls) == k:
+            raise RuntimeError("stopped")
+        return real(*a, **kw)
+
+    wrapped.calls = calls
+    return wrapped

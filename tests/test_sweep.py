@@ -18,6 +18,7 @@ from benchsuite.store import ResultsStore, config_key
 from benchsuite.sweep import (StabilityScan, flutter_search, is_failed, make_plan, parse_n_list, run_sweep,
                               verdict)
 from benchsuite_plugins.schemes.adams import HLM2
+from helpers import stopping_at
 
 CASE = "typical-section"
 SMALL = dict(schemes=["hlm2", "ia-rk"], n_per_period=[20, 40], periods=6.0, stability={"periods": 4.0})
@@ -488,17 +489,9 @@ def test_a_flutter_unit_stopped_part_way_resumes_from_its_runs(tmp_path, monkeyp
     cfg = flutter_config(plan, "hlm2", 40, plan["case_vstar"])
     plain = units.execute_unit(cfg)
     real, calls = fl.simulate, []
-
-    def stop_at_third(*a, **k):
-        calls.append(1)
-        if len(calls) == 3:
-            raise RuntimeError("stopped")
-        return real(*a, **k)
-
-    monkeypatch.setattr(fl, "simulate", stop_at_third)
+    monkeypatch.setattr(fl, "simulate", stopping_at(3, real))
     assert units.execute_unit(cfg, runs=str(tmp_path)).get("failed")
     assert len(list(tmp_path.rglob("flutter-run/*.json"))) == 2
-    calls.clear()
     monkeypatch.setattr(fl, "simulate", lambda *a, **k: (calls.append(1), real(*a, **k))[1])
     resumed = units.execute_unit(cfg, runs=str(tmp_path))
     a, b = plain["result"], resumed["result"]

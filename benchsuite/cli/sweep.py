@@ -32,6 +32,9 @@ def add_cli(subparsers) -> None:
     p.add_argument("--periods", type=float, default=None, help="flutter periods of each run of a search (default: the case's)")
     p.add_argument("--search-start", type=float, default=None, metavar="V*",
                    help="where every flutter search starts (default: the case's reference V*_f for the solver)")
+    p.add_argument("--seed", choices=("start", "coarser"), default=None,
+                   help="where each flutter search starts: 'start' (default) at --search-start; 'coarser' at the "
+                        "scheme's roots at the coarser N, moved on by its order (a finer N's search then waits for them)")
     p.add_argument("--xtol", type=positive(float, "--xtol"), default=None,
                    help=f"relative tolerance of each flutter search's root (default {DEFAULT_SEARCH['xtol']:g}; "
                         "a 3D solver's identified growth rates resolve a root to about 1e-4)")
@@ -70,7 +73,7 @@ def cmd_sweep(args) -> int:
     case, solver_cls, solver_settings = setup_from_args(args)
     plan = make_plan(case, solver_cls.name, setting("schemes", args.schemes, "all"), args.n_per_period,
                      tables=args.tables, periods=args.periods, solver_settings=solver_settings,
-                     stability=_stability_overrides(args), search_start=args.search_start,
+                     stability=_stability_overrides(args), search_start=args.search_start, seed=args.seed,
                      search={k: v for k, v in (("xtol", args.xtol), ("step", args.first_step)) if v is not None})
     results = output_dir(setting("results", args.results, DEFAULT_RESULTS), "--results")
     reports = output_dir(setting("reports", args.reports, DEFAULT_REPORTS), "--reports")
@@ -83,7 +86,7 @@ def cmd_sweep(args) -> int:
     planned = plan_sweep(plan, store, force=args.force, workers=None if kind == "dask" and args.scheduler else workers)
     if args.dry_run:                         # no executor is started for a plan
         if args.json:
-            print(json.dumps({"plan": {"needed": len(planned.needed), "stored": planned.stored,
+            print(json.dumps({"plan": {"needed": len(planned.needed), "later": len(planned.later), "stored": planned.stored,
                                        "estimated_seconds": planned.seconds, "workers": workers,
                                        "basis": planned.basis, "adaptive": planned.adaptive,
                                        "units": [unit_label(c) for c in planned.needed]}}, default=float))
@@ -103,7 +106,8 @@ def cmd_sweep(args) -> int:
                     else make_executor(kind, workers=args.workers, scheduler=args.scheduler))  # a bad scheduler: one line
         if not args.json:
             err.print(planned.text(workers) if not args.stored_only else
-                      f"stored only: {planned.stored} units stored, {len(planned.needed)} missing (not computed)",
+                      f"stored only: {planned.stored} units stored, {len(planned.needed) + len(planned.later)} missing "
+                      "(not computed)",
                       highlight=False)
         if piece:                 # logged first, so that a call stopped part way still has an account
             close_stopped(store, *where)       # earlier calls killed part way: their accounts, frozen now

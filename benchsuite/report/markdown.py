@@ -114,6 +114,12 @@ def _plan_runs(data: SweepData) -> str:
     if searches:
         out += (f"flutter searches of {plan['periods']:g}-period runs from V\\* = {data.analysis.vstar0:.6g} "
                 f"(relative first step {plan['search']['step']:g}, tolerance {plan['search']['xtol']:g}); ")
+        if plan.get("seed") == "coarser":
+            seeded = [f"{s} at N = {n} from {cfg['vstar_guess']:.6g}"
+                      for (s, n), (cfg, _) in sorted(data.analysis.flutter.items())
+                      if cfg["vstar_guess"] != data.analysis.vstar0]
+            out += ("each at a finer N seeded from the scheme's root at the coarser N, its distance from the start "
+                    f"shrunk by the scheme's order ({', '.join(seeded) or 'none moved from the start'}); ")
     if "stability" in plan["tables"]:
         out += f"stability runs of {plan['stability']['periods']:g} periods; "
     return out

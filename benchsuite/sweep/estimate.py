@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 from benchsuite.executors import worker_threads
 from benchsuite.store import CorruptResult, ResultsStore, search_key
-from benchsuite.sweep.planner import Planner
+from benchsuite.sweep.planner import Planner, started_searches
 
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
 #: theodorsen: 3-6 runs a search, a median of 4).
@@ -52,6 +52,7 @@ class SweepPlan:
     """The units a sweep needs now and their estimated cost."""
 
     needed: list = field(default_factory=list)      # unit configurations to compute now
+    later: list = field(default_factory=list)       # flutter searches after their coarser N's (seeded from them)
     stored: int = 0                                 # units of the plan already in the store
     seconds: float | None = None                    # estimated wall time of the needed units, one worker
     basis: str = ""                                 # where the seconds a step come from
@@ -70,7 +71,9 @@ class SweepPlan:
         more = "; the stability scans add units as their verdicts come in" if self.adaptive else ""
         other = (f"; {self.elsewhere} of them another sweep on this store is computing now (left to it)"
                  if self.elsewhere else "")
-        return (f"plan: {len(self.needed)} units to compute now ({what}), {self.stored} stored and reused; "
+        after = (f", then {len(self.later)} flutter searches seeded from their roots (counted in the time "
+                 "as if from the plan's start)" if self.later else "")
+        return (f"plan: {len(self.needed)} units to compute now ({what}){after}, {self.stored} stored and reused; "
                 f"{est}{more}{other}")
 
 
@@ -279,9 +282,10 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         stored.add(planner.key_of(cfg))      # each unit once, however often the analysis asks
         return rec
 
-    an = planner.analyse(lookup)
+    an = planner.analyse(lookup, started_searches(store, plan))
     out.stored = len(stored)
     out.needed = list(an.needed)
+    out.later = list(an.later)
     out.elsewhere = sum(store.claim_holder(c) is not None for c in out.needed)
     out.adaptive = "stability" in plan["tables"] and not an.complete
     case, solver = plan["case"]["name"], plan["solver"]["name"]
@@ -304,12 +308,19 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         hint = getattr(flow, "step_seconds", lambda: None)()
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
-    each = [_unit_seconds(c, costs, hint, registry, threads) for c in out.needed]
-    out.per_unit = {planner.key_of(c): t for c, t in zip(out.needed, each)}
+    each = [_unit_seconds(c, costs, hint, registry, threads) for c in out.needed + out.later]
+    out.per_unit = {(planner.key_of(c) if i < len(out.needed) else later_key(c)): t
+                    for i, (c, t) in enumerate(zip(out.needed + out.later, each))}
     out.threads = threads
     if all(t is not None and math.isfinite(t) for t in each):
         out.seconds = float(sum(each))
     return out
+
+
+def later_key(cfg: dict) -> str:
+    """The plan's name for a flutter search it holds for later (:attr:`SweepPlan.later`): its start,
+    and so its key, is known only once the coarser N's roots are."""
+    return f"later:{cfg['scheme']}:{int(cfg['n_per_period'])}"
 
 
 def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | None:
@@ -319,4 +330,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["SEED_FACTOR", "SEED_FLOOR", "THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "plan_sweep", "run_threads", "seed_distance", "stored_costs"]
+__all__ = ["SEED_FACTOR", "SEED_FLOOR", "THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "later_key", "plan_sweep", "run_threads", "seed_distance", "stored_costs"]

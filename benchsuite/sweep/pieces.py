@@ -20,7 +20,7 @@ from pathlib import Path
 
 from benchsuite.executors import PIECE_ENV, process_start_time
 from benchsuite.store import _UMASK, ResultsStore, config_key, json_safe, provenance, search_key
-from benchsuite.sweep.estimate import SweepPlan
+from benchsuite.sweep.estimate import SweepPlan, later_key
 
 __all__ = ["PIECE_ENV", "close_piece", "close_stopped", "log_piece", "new_piece", "piece_account", "piece_start",
            "piece_state", "pieces", "pieces_path"]
@@ -190,7 +190,7 @@ def piece_start(planned: SweepPlan, command: str, workers: int, started: str, se
     return {"event": "start", "piece": piece, "command": command, "started": started, "provenance": provenance(),
             "process": {"host": socket.gethostname(), "pid": os.getpid(), "started": process_start_time(os.getpid())},
             "settings": settings, "workers": int(workers), "threads": planned.threads,
-            "planned_units": len(planned.needed),
+            "planned_units": len(planned.needed) + len(planned.later),
             "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
             "basis": planned.basis, "estimates": dict(planned.per_unit)}
 
@@ -203,13 +203,19 @@ def piece_account(planned: SweepPlan, outcome, command: str, workers: int, start
     shows the pieces of its own settings).  Units it computed that the plan did not hold (a stability
     scan's next N) are counted apart, ``unplanned``, and so are those it held without an estimate
     (``unestimated``: no stored cost and no figure from the solver)."""
+    def planned_key(key: str) -> str:        # a search the plan held for later: by its scheme and N
+        cfg = getattr(outcome.known.get(key), "config", None) or {}
+        if key in planned.per_unit or cfg.get("kind") != "flutter":
+            return key
+        return later_key(cfg)
+
     estimated, took, unplanned, unestimated = _tally(
-        [(key, (getattr(outcome.known.get(key), "result", None) or {}).get("unit_wall_time_s"))
+        [(planned_key(key), (getattr(outcome.known.get(key), "result", None) or {}).get("unit_wall_time_s"))
          for key in outcome.computed_keys], planned.per_unit)
     return {"event": "end", "piece": piece, "command": command, "started": started, "provenance": provenance(),
             "executor": outcome.executor,
             "settings": outcome.plan["solver"]["settings"], "workers": int(workers),
-            "threads": planned.threads, "planned_units": len(planned.needed),
+            "threads": planned.threads, "planned_units": len(planned.needed) + len(planned.later),
             "planned_wall_s": planned.seconds / max(workers, 1) if planned.seconds is not None else None,
             "basis": planned.basis, "computed": outcome.computed, "failed": len(outcome.failures),
             "unplanned": unplanned, "unestimated": unestimated, "estimated_unit_s": estimated, "unit_s": took, "wall_time_s": outcome.wall_time_s}

@@ -118,12 +118,19 @@ def parse_tables(text: str | list | None) -> list[str]:
 def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | None = None,
               n_per_period: list[int] | str | None = None, *, tables: list[str] | str | None = None,
               periods: float | None = None, solver_settings: dict | None = None, search: dict | None = None,
-              stability: dict | None = None, search_start: float | None = None, registry=None) -> dict:
+              stability: dict | None = None, search_start: float | None = None, seed: str | None = None,
+              registry=None) -> dict:
     """A sweep plan: everything that determines its results, as plain JSON-able data.
 
     ``search_start`` is the V* where every flutter search starts; by default the case's reference
     flutter speed for the solver (else the case's V*).  A start near the root saves a search about two
     runs; it changes the units (their ``vstar_guess``), not the reference the errors are taken from.
+
+    ``seed``: ``"start"`` (the default) starts every search there; ``"coarser"`` starts each scheme's
+    search at an N from its roots at the coarser N (:meth:`~benchsuite.sweep.planner.Planner.seed`),
+    so that a scheme whose root moves with N (a first-order one) is searched near where it is now.
+    A search at a finer N then waits for the coarser ones; one stored, or begun, from the start is
+    kept.
 
     Bad input (unknown scheme or table, empty N list, N below a scheme's minimum, unknown solver
     setting) is a :class:`BenchsuiteError` raised before anything runs or is stored.
@@ -155,8 +162,12 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
         raise BenchsuiteError("stability periods and tolerances must be positive and the grid ratio above 1")
     if search_start is not None and not (search_start > 0 and math.isfinite(search_start)):
         raise BenchsuiteError(f"--search-start must be a positive V*, got {search_start}")
+    if seed not in (None, "start", "coarser"):
+        raise BenchsuiteError(f"--seed must be 'start' or 'coarser', got {seed!r}")
     q0, qd0 = initial_state(case)
     extra = {} if search_start is None else {"search_start": float(search_start)}
+    if seed == "coarser":
+        extra["seed"] = "coarser"
     return {
         **extra,
         "case": case_config(case, solver_name),

@@ -15,7 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from benchsuite.flutter import in_band, root_status
-from benchsuite.store import Record, config_key
+from benchsuite.store import Record, config_key, search_key
 from benchsuite.sweep.plan import case_from_config, flutter_config, stability_config
 from benchsuite.sweep.stability import StabilityScan, bounded_verdict, is_failed, least_damped_oscillatory, verdict
 
@@ -53,6 +53,7 @@ class Analysis:
     flutter: dict = field(default_factory=dict)       # (scheme, N) -> (config, Record | FAILED | None)
     stability: dict = field(default_factory=dict)     # scheme -> SchemeStability
     needed: list = field(default_factory=list)        # configs needed now and not known
+    later: list = field(default_factory=list)         # flutter searches waiting for a coarser N's root (their seed)
     complete: bool = False
     omega_ref: float = math.nan                       # the reference flutter frequency fixing dt = T_f / N
     vstar0: float = math.nan                          # where every flutter search starts
@@ -152,7 +153,21 @@ class Planner:
         return out
 
     # -- the analysis -------------------------------------------------------------------------------
-    def analyse(self, lookup: Callable[[dict], Any]) -> Analysis:
+    def seed(self, scheme: str, coarser: tuple[int, float] | None, n: int) -> float:
+        """Where the search of ``scheme`` at ``n`` starts under the plan's ``seed = "coarser"``: the
+        plan's start (its converged estimate of the root) where the scheme has no flutter root at the
+        next coarser N; else that root's distance from the start shrunk by the scheme's declared order
+        ``p``, ``start + (V(N_c) - start) (N_c / N)^p`` (an error ``C N^-p``).  It lies between the two.
+        Rounded to six digits (it is part of the unit's configuration)."""
+        if coarser is None:
+            return self.vstar0
+        nc, rc = coarser
+        p = float(getattr(self.registry.scheme(scheme), "order", 1) or 1)
+        return round(self.vstar0 + (rc - self.vstar0) * (nc / n) ** p, 6)
+
+    def analyse(self, lookup: Callable[[dict], Any], started: Callable[[dict], bool] | None = None) -> Analysis:
+        """What is known and what is needed.  ``started(config)``: whether a flutter search has runs
+        stored (a search begun from the plan's start goes on from there under ``seed = "coarser"``)."""
         plan = self.plan
         an = Analysis(plan=plan, omega_ref=self.omega_ref, vstar0=self.vstar0,
                       natural_frequencies=tuple(float(w) for w in self.structure.natural_frequencies()))
@@ -173,11 +188,29 @@ class Planner:
         ns = plan["n_per_period"]
         want_all = "convergence" in tables or "cost" in tables
         want_ref = "stability" in tables and not self.has_reference
+        seeding = plan.get("seed") == "coarser"
         for scheme in plan["schemes"]:
+            coarser: tuple[int, float] | None = None   # (N, V*_f): the scheme's root at the last N searched
+            waiting = False                            # a coarser N's search is not known yet
             for n in ns:
-                if want_all or (want_ref and n == ns[-1]):
-                    cfg = self.config("flutter", scheme, n, self.vstar0)
-                    an.flutter[(scheme, n)] = (cfg, need(cfg))
+                if not (want_all or (want_ref and n == ns[-1])):
+                    continue
+                cfg = self.config("flutter", scheme, n, self.vstar0)
+                if seeding:
+                    if waiting:                    # its seed comes from that search's root
+                        an.flutter[(scheme, n)] = (cfg, None)
+                        an.later.append(cfg)
+                        continue
+                    seed = self.seed(scheme, coarser, n)
+                    if seed != self.vstar0 and lookup(cfg) is None and not (started and started(cfg)):
+                        cfg = self.config("flutter", scheme, n, seed)
+                rec = need(cfg)
+                an.flutter[(scheme, n)] = (cfg, rec)
+                if rec is None:
+                    waiting = True
+                else:
+                    ok = isinstance(rec, Record) and root_status(rec.result, self.omega_ref) == "ok"
+                    coarser = (n, float(rec.result["flutter_speed_index"])) if ok else None
 
         # the reference flutter speed
         if self.has_reference:
@@ -250,7 +283,7 @@ class Planner:
                     ss.trail.append((n, entries, passed))
                     ss.scan.feed(n, passed)
         an.needed = needed
-        an.complete = not needed and all(ss.status in ("done", "failed", "no-reference") and
+        an.complete = not needed and not an.later and all(ss.status in ("done", "failed", "no-reference") and
                                           ss.bounded_status in ("done", "failed", "no-reference")
                                           for ss in an.stability.values())
         return an
@@ -276,6 +309,15 @@ class Planner:
             passed, why = bounded_verdict(rec.result)
             ss.bounded_trail.append((n, label, v, cfg, rec, passed, why))
             ss.bounded.feed(n, passed)
+
+
+def started_searches(store, plan: dict) -> Callable[[dict], bool] | None:
+    """:meth:`Planner.analyse`'s ``started`` for ``plan`` in ``store`` (its flutter searches' runs
+    stored when this is called); ``None`` where the plan does not seed its searches."""
+    if plan.get("seed") != "coarser":
+        return None
+    keys = set(store.search_runs(plan["case"]["name"], plan["solver"]["name"]))
+    return lambda cfg: search_key(cfg) in keys
 
 
 def finest_roots(an: Analysis) -> list[tuple[str, float]]:
