@@ -127,3 +127,11 @@ def test_the_cli_seeds_and_the_report_says_where_each_search_started(tmp_path, c
     assert "seeded from the scheme's root at the coarser N" in text and "ca-rk at N = 20 from 2.05406" in text
     assert main([*args, "--stored-only"]) == 0
     assert "stored only: 2 units stored, 0 missing" in capsys.readouterr().err
+
+
+def test_a_report_of_a_seeded_sweep_part_way_lists_the_searches_it_holds_for_later(tmp_path):
+    from benchsuite.report.data import collect
+
+    store = ResultsStore(tmp_path)
+    out = run_sweep(plan(seed="coarser"), store, SerialExecutor(), compute=False)
+    assert collect(out.analysis, store=store).missing == [f"flutter ca-rk N={n}" for n in NS]

@@ -33,11 +33,11 @@ def collect(analysis: Analysis, corrupt: list | None = None, store: ResultsStore
     """The report's data of ``analysis``; with ``store``, the runs its missing flutter searches have
     stored so far (``partial``), so a report says how far a search that has not finished got."""
     data = SweepData(analysis, list(corrupt or []))
-    data.missing = [unit_label(c) for c in analysis.needed]
+    data.missing = [unit_label(c) for c in analysis.needed + analysis.later]   # later: seeded once their coarser N is
     if store is not None:
         plan = analysis.plan
         data.pieces = pieces(store, plan["case"]["name"], plan["solver"]["name"], plan["solver"]["settings"])
-        searches = [c for c in analysis.needed if c["kind"] == "flutter"]
+        searches = [c for c in analysis.needed + analysis.later if c["kind"] == "flutter"]
         runs = store.search_runs(analysis.plan["case"]["name"], analysis.plan["solver"]["name"]) if searches else {}
         for cfg in searches:
             found = runs.get(search_key(cfg))
