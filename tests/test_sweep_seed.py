@@ -135,3 +135,64 @@ def test_a_report_of_a_seeded_sweep_part_way_lists_the_searches_it_holds_for_lat
     store = ResultsStore(tmp_path)
     out = run_sweep(plan(seed="coarser"), store, SerialExecutor(), compute=False)
     assert collect(out.analysis, store=store).missing == [f"flutter ca-rk N={n}" for n in NS]
+
+
+def _units(an):
+    """Each (scheme, N): its start and its record's status (None: missing)."""
+    return {k: (cfg["vstar_guess"], None if rec is None else rec.result.get("status"))
+            for k, (cfg, rec) in an.flutter.items()}
+
+
+def _report_units(tmp_path, p, store):
+    """The unit set the report and ``--stored-only`` read from the same store."""
+    from benchsuite.report.data import load
+    from benchsuite.sweep import write_manifest
+
+    stored = run_sweep(p, store, SerialExecutor(), compute=False)
+    write_manifest(store, stored, "test")
+    return _units(stored.analysis), _units(load(store.root, p["case"]["name"], "theodorsen").analysis)
+
+
+def test_the_sweep_and_its_report_agree_on_the_units_around_a_failed_start(tmp_path):
+    """A failed unit from the plan's start is not kept: the seeded sweep computes the seeded unit, and
+    ``--stored-only`` and the report find that one (not the failure, and nothing missing)."""
+    from benchsuite.sweep.plan import flutter_config
+
+    store = ResultsStore(tmp_path)
+    p = plan(seed="coarser")
+    run_sweep(plan(n_per_period=NS[:1]), store, SerialExecutor())
+    store.save(flutter_config(p, "ca-rk", NS[1], Planner(p).vstar0), {"status": "failed", "error": "x"})
+    out = run_sweep(p, store, SerialExecutor())
+    assert out.computed == 2 and out.analysis.complete
+    swept = _units(out.analysis)
+    assert swept[("ca-rk", NS[1])][0] != out.analysis.vstar0
+    assert all(status == "ok" for _, status in swept.values())
+    assert _report_units(tmp_path, p, store) == (swept, swept)
+
+
+def test_force_recomputes_the_units_it_keeps_and_the_report_finds_them(tmp_path):
+    """``--force`` on a store of unseeded units without their runs (as Dask stores them): the same
+    units are recomputed (from the start), so the report finds every one of them."""
+    import shutil
+
+    store = ResultsStore(tmp_path)
+    run_sweep(plan(), store, SerialExecutor())
+    shutil.rmtree(store.directory(CASE, "theodorsen") / "flutter-run")
+    out = run_sweep(plan(seed="coarser"), store, SerialExecutor(), force=True)
+    assert out.computed == len(NS) and out.analysis.complete
+    assert {v for v, _ in _units(out.analysis).values()} == {out.analysis.vstar0}
+    assert _report_units(tmp_path, plan(seed="coarser"), store) == (_units(out.analysis),) * 2
+
+
+def test_stored_finer_units_show_while_a_coarser_one_is_pending(tmp_path):
+    """With the coarsest N's record gone, the finer units stored from the start are still the
+    report's (kept), not held for later; only the coarsest is missing."""
+    store = ResultsStore(tmp_path)
+    run_sweep(plan(), store, SerialExecutor())
+    from benchsuite.sweep.plan import flutter_config
+
+    p = plan(seed="coarser")
+    store.load(flutter_config(p, "ca-rk", NS[0], Planner(p).vstar0)).path.unlink()
+    an = run_sweep(p, store, SerialExecutor(), compute=False).analysis
+    assert an.later == [] and [c["n_per_period"] for c in an.needed] == [NS[0]]
+    assert all(rec is not None for (s, n), (_, rec) in an.flutter.items() if n != NS[0])

@@ -89,7 +89,8 @@ def cmd_sweep(args) -> int:
             print(json.dumps({"plan": {"needed": len(planned.needed), "later": len(planned.later), "stored": planned.stored,
                                        "estimated_seconds": planned.seconds, "workers": workers,
                                        "basis": planned.basis, "adaptive": planned.adaptive,
-                                       "units": [unit_label(c) for c in planned.needed]}}, default=float))
+                                       "units": [unit_label(c) for c in planned.needed],
+                                       "later_units": [unit_label(c) for c in planned.later]}}, default=float))
         else:
             print(planned.text(workers))
         return ExitCode.OK

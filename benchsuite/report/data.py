@@ -8,7 +8,7 @@ from typing import Any
 
 from benchsuite.api import BenchsuiteError
 from benchsuite.store import CorruptResult, Record, ResultsStore, search_key
-from benchsuite.sweep import Analysis, Planner, is_failed, started_searches, unit_label
+from benchsuite.sweep import Analysis, Planner, is_failed, kept_searches, unit_label
 from benchsuite.sweep.pieces import pieces
 
 
@@ -66,7 +66,7 @@ def load(results: str | Path, case: str, solver: str, registry=None) -> SweepDat
             corrupt.append(str(exc))
             return None
 
-    return collect(planner.analyse(lookup, started_searches(store, manifest["plan"])), corrupt, store)
+    return collect(planner.analyse(lookup, kept_searches(store, manifest["plan"])), corrupt, store)
 
 
 def ok_record(rec: Any) -> Record | None:

@@ -52,7 +52,7 @@ from benchsuite.sweep.execution import SweepOutcome, run_sweep, write_manifest
 from benchsuite.sweep.plan import (DEFAULT_STABILITY, HISTORY_SAMPLES_PER_PERIOD, PAPER_N, TABLES, case_config,
                                    case_from_config, flutter_config, make_plan, parse_n_list, parse_schemes,
                                    parse_tables, stability_config)
-from benchsuite.sweep.planner import Analysis, Planner, SchemeStability, finest_roots, started_searches
+from benchsuite.sweep.planner import Analysis, Planner, SchemeStability, finest_roots, kept_searches
 from benchsuite.sweep.stability import FAILED, StabilityScan, is_failed, least_damped_oscillatory, verdict
 from benchsuite.sweep.units import execute_unit, outcome_text, unit_label
 
@@ -62,7 +62,7 @@ __all__ = [
     "SweepOutcome", "run_sweep", "write_manifest",
     "DEFAULT_STABILITY", "HISTORY_SAMPLES_PER_PERIOD", "PAPER_N", "TABLES", "case_config", "case_from_config",
     "flutter_config", "make_plan", "parse_n_list", "parse_schemes", "parse_tables", "stability_config",
-    "Analysis", "Planner", "SchemeStability", "finest_roots", "started_searches",
+    "Analysis", "Planner", "SchemeStability", "finest_roots", "kept_searches",
     "FAILED", "StabilityScan", "is_failed", "least_damped_oscillatory", "verdict",
     "execute_unit", "outcome_text", "unit_label",
 ]

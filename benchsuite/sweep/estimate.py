@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 from benchsuite.executors import worker_threads
 from benchsuite.store import CorruptResult, ResultsStore, search_key
-from benchsuite.sweep.planner import Planner, started_searches
+from benchsuite.sweep.planner import Planner, kept_searches
 
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
 #: theodorsen: 3-6 runs a search, a median of 4).
@@ -282,7 +282,7 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         stored.add(planner.key_of(cfg))      # each unit once, however often the analysis asks
         return rec
 
-    an = planner.analyse(lookup, started_searches(store, plan))
+    an = planner.analyse(lookup, kept_searches(store, plan))
     out.stored = len(stored)
     out.needed = list(an.needed)
     out.later = list(an.later)

@@ -22,7 +22,7 @@ from benchsuite.api import BenchsuiteError
 from benchsuite.executors import limit_blas_threads, make_executor
 from benchsuite.resume import forget
 from benchsuite.store import CorruptResult, ResultsStore, provenance
-from benchsuite.sweep.planner import Analysis, Planner, started_searches
+from benchsuite.sweep.planner import Analysis, Planner, kept_searches
 from benchsuite.sweep.units import execute_unit, outcome_text, unit_label
 
 
@@ -134,7 +134,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
     if getattr(executor, "kind", "") == "serial":
         limit_blas_threads(1)
     planner = Planner(plan, registry)
-    begun = started_searches(store, plan)       # the searches with runs stored before this sweep
+    kept = kept_searches(store, plan)        # under seed = "coarser": the searches kept from the start
     known: dict[str, Any] = {}
     failures: dict[str, tuple[dict, str]] = {}
     out = SweepOutcome(plan=plan, analysis=Analysis(plan=plan), known=known, failures=failures,
@@ -300,7 +300,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
 
     try:
         while True:
-            an = planner.analyse(lookup, begun)
+            an = planner.analyse(lookup, kept)
             out.analysis = an
             if not compute:
                 break

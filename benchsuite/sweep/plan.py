@@ -129,8 +129,8 @@ def make_plan(case: Case, solver: str | None = None, schemes: list[str] | str | 
     ``seed``: ``"start"`` (the default) starts every search there; ``"coarser"`` starts each scheme's
     search at an N from its roots at the coarser N (:meth:`~benchsuite.sweep.planner.Planner.seed`),
     so that a scheme whose root moves with N (a first-order one) is searched near where it is now.
-    A search at a finer N then waits for the coarser ones; one stored, or begun, from the start is
-    kept.
+    A search at a finer N then waits for the coarser ones; one stored (and not failed), or begun,
+    from the start is kept (:func:`~benchsuite.sweep.planner.kept_searches`).
 
     Bad input (unknown scheme or table, empty N list, N below a scheme's minimum, unknown solver
     setting) is a :class:`BenchsuiteError` raised before anything runs or is stored.

@@ -15,7 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from benchsuite.flutter import in_band, root_status
-from benchsuite.store import Record, config_key, search_key
+from benchsuite.store import CorruptResult, Record, config_key, search_key
 from benchsuite.sweep.plan import case_from_config, flutter_config, stability_config
 from benchsuite.sweep.stability import StabilityScan, bounded_verdict, is_failed, least_damped_oscillatory, verdict
 
@@ -165,9 +165,10 @@ class Planner:
         p = float(getattr(self.registry.scheme(scheme), "order", 1) or 1)
         return round(self.vstar0 + (rc - self.vstar0) * (nc / n) ** p, 6)
 
-    def analyse(self, lookup: Callable[[dict], Any], started: Callable[[dict], bool] | None = None) -> Analysis:
-        """What is known and what is needed.  ``started(config)``: whether a flutter search has runs
-        stored (a search begun from the plan's start goes on from there under ``seed = "coarser"``)."""
+    def analyse(self, lookup: Callable[[dict], Any], kept: Callable[[dict], bool] | None = None) -> Analysis:
+        """What is known and what is needed.  ``kept(config)`` (:func:`kept_searches`): whether a
+        flutter search from the plan's start is stored or begun, so that under ``seed = "coarser"``
+        it is kept as it is rather than seeded; every caller asks the same store the same way."""
         plan = self.plan
         an = Analysis(plan=plan, omega_ref=self.omega_ref, vstar0=self.vstar0,
                       natural_frequencies=tuple(float(w) for w in self.structure.natural_frequencies()))
@@ -196,14 +197,12 @@ class Planner:
                 if not (want_all or (want_ref and n == ns[-1])):
                     continue
                 cfg = self.config("flutter", scheme, n, self.vstar0)
-                if seeding:
+                if seeding and not (kept and kept(cfg)):
                     if waiting:                    # its seed comes from that search's root
                         an.flutter[(scheme, n)] = (cfg, None)
                         an.later.append(cfg)
                         continue
-                    seed = self.seed(scheme, coarser, n)
-                    if seed != self.vstar0 and lookup(cfg) is None and not (started and started(cfg)):
-                        cfg = self.config("flutter", scheme, n, seed)
+                    cfg = self.config("flutter", scheme, n, self.seed(scheme, coarser, n))
                 rec = need(cfg)
                 an.flutter[(scheme, n)] = (cfg, rec)
                 if rec is None:
@@ -311,13 +310,27 @@ class Planner:
             ss.bounded.feed(n, passed)
 
 
-def started_searches(store, plan: dict) -> Callable[[dict], bool] | None:
-    """:meth:`Planner.analyse`'s ``started`` for ``plan`` in ``store`` (its flutter searches' runs
-    stored when this is called); ``None`` where the plan does not seed its searches."""
+def kept_searches(store, plan: dict) -> Callable[[dict], bool] | None:
+    """:meth:`Planner.analyse`'s ``kept`` for ``plan`` in ``store``: a flutter search's configuration
+    is kept where a record of it that did not fail is stored, or runs of it were stored before this
+    call (a search begun); ``None`` where the plan does not seed its searches.  Neither ``--force``
+    nor a sweep's retry rules change it, and each configuration is asked once (a decision stays)."""
     if plan.get("seed") != "coarser":
         return None
-    keys = set(store.search_runs(plan["case"]["name"], plan["solver"]["name"]))
-    return lambda cfg: search_key(cfg) in keys
+    begun = set(store.search_runs(plan["case"]["name"], plan["solver"]["name"]))
+    memo: dict[str, bool] = {}
+
+    def kept(cfg: dict) -> bool:
+        key = config_key(cfg)
+        if key not in memo:
+            try:
+                rec = store.load(cfg)
+            except CorruptResult:
+                rec = None
+            memo[key] = (rec is not None and rec.status != "failed") or search_key(cfg) in begun
+        return memo[key]
+
+    return kept
 
 
 def finest_roots(an: Analysis) -> list[tuple[str, float]]:
