@@ -321,12 +321,13 @@ def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(case, 
     _no_compute(monkeypatch)
     rc = main(["report", "--case", case, "--solver", solver, "--results", str(root / results),
                "--reports", str(tmp_path), "--json"])
-    assert rc == (1 if case == "agard445.6" else 0)          # the 3D sweep is incomplete: it says so
     def speeds(path):
         return {(r["scheme"], r["n_per_period"]): (r["status"], r["flutter_speed_index"])
                 for r in csv.DictReader(path.open())}
     built = speeds(tmp_path / case / solver / "convergence.csv")
     committed = speeds(root / reports / case / solver / "convergence.csv")
+    incomplete = any(s == "missing" for s, _ in committed.values())
+    assert rc == (1 if incomplete else 0)                    # a sweep with units missing says so
     assert built == committed and sum(s != "missing" for s, _ in built.values()) >= 3
 
 
