@@ -304,6 +304,29 @@ def test_without_an_exact_reference_a_scheme_unstable_at_every_n_is_never_stable
         assert own["status"] == "ok" and own["growth_rate"] > g + 0.15
 
 
+def test_a_stability_scan_runs_before_the_reference_runs(tmp_path, test_registry, monkeypatch):
+    """A scan is a chain of runs one after another, so its next N starts before the finest-N runs that
+    fix the median reference (independent of each other): a sweep stopped part way has the stability
+    limits, and several workers are not left waiting at the end of a chain.  Without the coupled
+    linear system the references are runs; the bounded scan needs none of them."""
+    from benchsuite_plugins.flow.theodorsen import Theodorsen
+
+    monkeypatch.setattr(Theodorsen, "monolithic_matrix", lambda self, *a: None)
+    plan = plan_with(test_registry, schemes=["hlm2", "ia-rk"], n_per_period=[20, 60], tables="stability")
+    store = ResultsStore(tmp_path)
+    out = run_sweep(plan, store, SerialExecutor(), registry=test_registry)
+    an = out.analysis
+    assert not out.failures and all(ss.bounded_status == "done" for ss in an.stability.values())
+    sub = an.conditions[0][1]
+    order = [out.known[k].config for k in out.computed_keys]
+    assert all(c["kind"] == "stability" for c in order)
+    bounded = [t[3] for ss in an.stability.values() for t in ss.bounded_trail if t[0] < 60]
+    assert len(bounded) >= 6 and all(c["vstar"] == sub for c in bounded)
+    # every bounded-scan run below the finest N starts before the first run at the other condition
+    first_other = next(i for i, c in enumerate(order) if c["vstar"] != sub)
+    assert max(order.index(c) for c in bounded) < first_other
+
+
 def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path, monkeypatch):
     """The bisection ends where the verdict changes: HLM2 passes at its limit and fails one below it
     (a direct scan of every N is issue 19's spectral-radius check).  Each stability run keeps its

@@ -106,6 +106,14 @@ def _unit_cost(config: dict, registry) -> float:
     return steps * (1.0 + 0.3 * (fs - 1)) * (4.0 if config["kind"] == "flutter" else 1.0)
 
 
+def _priority(kind: str, scan_step: bool, cost: float) -> tuple:
+    """The order units start in (smallest first): stability runs first; of those, a scan's next N before
+    the runs that fix the converged reference, since a scan is a chain of runs one after another and
+    its steps are the sweep's critical path (and a sweep stopped part way has the paper's stability
+    limits first); then the costliest first, so that workers finish together."""
+    return (0 if kind == "stability" else 1, 0 if scan_step else 1, -cost)
+
+
 def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
               registry=None, progress: bool = False, warn: Callable[[str], None] | None = None,
               poll_s: float = 10.0, compute: bool = True) -> SweepOutcome:
@@ -195,7 +203,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             return None
         return stored(key, cfg)
 
-    def enqueue(cfg: dict) -> None:
+    def enqueue(cfg: dict, scanning: set) -> None:
         key = planner.key_of(cfg)
         if key in queued or key in known or key in elsewhere:
             return
@@ -203,7 +211,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
         configs[key] = cfg
         cost = _unit_cost(cfg, registry)
         work["total"] += cost
-        prio = (0 if cfg["kind"] == "stability" else 1, -cost)
+        prio = _priority(cfg["kind"], key in scanning, cost)
         heapq.heappush(queue, (prio, next(seq), key))
 
     said: set[str] = set()
@@ -305,7 +313,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             if not compute:
                 break
             for cfg in an.needed:
-                enqueue(cfg)
+                enqueue(cfg, an.scanning)
             refresh()
             if not queue and not in_flight and not suspects:
                 if not elsewhere:

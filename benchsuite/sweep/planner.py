@@ -54,6 +54,7 @@ class Analysis:
     stability: dict = field(default_factory=dict)     # scheme -> SchemeStability
     needed: list = field(default_factory=list)        # configs needed now and not known
     later: list = field(default_factory=list)         # flutter searches waiting for a coarser N's root (their seed)
+    scanning: set = field(default_factory=set)        # keys of needed units that are a stability scan's next N
     complete: bool = False
     omega_ref: float = math.nan                       # the reference flutter frequency fixing dt = T_f / N
     vstar0: float = math.nan                          # where every flutter search starts
@@ -244,7 +245,7 @@ class Planner:
                     ss.bounded_status = ss.status
                     continue
                 conds = self.conditions(vref)
-                self._scan_bounded(ss, scheme, conds[0], need)
+                self._scan_bounded(an, ss, scheme, conds[0], need)
                 # converged growth rates: exact, else the median over the schemes at the finest N
                 if any(common[label] is None for label, _ in conds):
                     continue  # pending
@@ -263,6 +264,7 @@ class Planner:
                         cfg = self.config("stability", scheme, n, v)
                         rec = need(cfg)
                         if rec is None:
+                            an.scanning.add(self.key_of(cfg))
                             waiting = True
                             entries.append((label, v, cfg, None, None, "pending"))
                         elif is_failed(rec):
@@ -287,7 +289,8 @@ class Planner:
                                           for ss in an.stability.values())
         return an
 
-    def _scan_bounded(self, ss: SchemeStability, scheme: str, condition: tuple[str, float], need) -> None:
+    def _scan_bounded(self, an: Analysis, ss: SchemeStability, scheme: str, condition: tuple[str, float],
+                      need) -> None:
         """The stability limit's scan: the sub-critical run of each N it asks for, judged bounded or not
         (:func:`~benchsuite.sweep.stability.bounded_verdict`); the units are the accuracy scan's own
         runs at that condition wherever both ask for the same N."""
@@ -300,6 +303,7 @@ class Planner:
             cfg = self.config("stability", scheme, n, v)
             rec = need(cfg)
             if rec is None:
+                an.scanning.add(self.key_of(cfg))
                 return                                   # pending
             if is_failed(rec):
                 ss.bounded_trail.append((n, label, v, cfg, rec, False, "failed"))
