@@ -1,5 +1,7 @@
 """``seed = "coarser"``: each scheme's flutter search at an N starts from its roots at the coarser N."""
 
+import statistics
+
 import pytest
 
 from benchsuite.api import BenchsuiteError
@@ -196,3 +198,37 @@ def test_stored_finer_units_show_while_a_coarser_one_is_pending(tmp_path):
     an = run_sweep(p, store, SerialExecutor(), compute=False).analysis
     assert an.later == [] and [c["n_per_period"] for c in an.needed] == [NS[0]]
     assert all(rec is not None for (s, n), (_, rec) in an.flutter.items() if n != NS[0])
+
+
+def test_the_plan_counts_a_seeded_search_s_runs_from_how_far_the_seed_rule_has_missed(tmp_path):
+    """A seeded search starts at the seed rule's prediction of its root, so the plan counts its runs
+    from how far that rule has missed the stored roots, not from the distance to the coarser root (the
+    AGARD sweep's CA-R-K at N = 100, seeded 0.1 % from its root but 7.5 % from N = 50's, was planned at
+    7 runs, took 3: 0.29 of the plan).  The miss by hand from the stored roots at N = 10 and 20."""
+    from benchsuite.sweep.estimate import _unit_seconds, _whole_run_solves, seed_error, stored_costs
+    from benchsuite.sweep.planner import kept_searches
+
+    store = ResultsStore(tmp_path)
+    isogai = dict(case="isogai-a", seed="coarser")
+    run_sweep(plan(n_per_period=[10, 20], **isogai), store, SerialExecutor())
+    p = plan(n_per_period=[10, 20, 40], **isogai)
+    reg = default_registry()
+    pl = Planner(p, reg)
+    an = pl.analyse(store.load, kept_searches(store, p))
+    r10, r20 = (an.flutter[("ca-rk", n)][1].result["flutter_speed_index"] for n in (10, 20))
+    v0 = pl.vstar0
+    miss = abs(round(v0 + (r10 - v0) / 2, 6) - r20) / r20          # first order: half the error at 10
+    assert seed_error(pl, an) == pytest.approx(miss, rel=1e-12)
+    (cfg,) = an.needed
+    assert cfg["vstar_guess"] == round(v0 + (r20 - v0) / 2, 6)
+    costs = stored_costs(store, p["case"]["name"], "theodorsen", p["solver"]["settings"])
+    costs.seed_error = miss
+    near = [runs for d, runs in costs.searches if 1 / 3 <= d / miss <= 3]      # within a factor of 3
+    assert near and costs.expected_runs(cfg, seeded=True) == statistics.median(near)
+    out = plan_sweep(p, store, reg)
+    whole = _whole_run_solves(cfg, reg)
+    assert out.per_unit[pl.key_of(cfg)] == pytest.approx(costs.expected_runs(cfg, True) * whole *
+                                                          costs.seconds_a_solve(40))
+    # the distance to the coarser root would have planned another count
+    assert costs.expected_runs(cfg) != costs.expected_runs(cfg, seeded=True)
+    assert _unit_seconds(cfg, costs, None, reg) != out.per_unit[pl.key_of(cfg)]

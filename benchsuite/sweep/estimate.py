@@ -16,7 +16,11 @@ takes at that N: an implicit Adams scheme's step (two solves) costs twice an exp
   from it as this one starts from its expected root (the same scheme's stored root at the nearest N:
   a relative distance within a factor of ``SEED_FACTOR``, distances below ``SEED_FLOOR`` counted as
   it; on the AGARD wing a start 3e-5 from the root took 2 runs, 1.5e-3 to 5e-3 took 4, 0.15 took 7),
-  else of all of them, else ``RUNS_PER_SEARCH``; less the whole-run equivalents (fluid solves over a
+  else of all of them, else ``RUNS_PER_SEARCH``.  A search the plan seeds (``seed = "coarser"``) starts
+  at the seed rule's prediction of its root, so its distance is how far that rule has missed the
+  plan's stored roots (:func:`seed_error`: on the AGARD wing a median 1.6e-4, where CA-R-K's seed at
+  N = 100 lay 7.5 % from its N = 50 root and 0.1 % from its own), where any pair is stored.  Less the
+  whole-run equivalents (fluid solves over a
   whole run's) of the runs the unit's own search has stored already (it resumes from them) and of the
   run it has saved part way in this machine's cache (:func:`benchsuite.resume.saved_progress`: it goes on
   from there), at least one.
@@ -34,7 +38,8 @@ import statistics
 from dataclasses import dataclass, field
 
 from benchsuite.executors import worker_threads
-from benchsuite.store import CorruptResult, ResultsStore, search_key
+from benchsuite.flutter import root_status
+from benchsuite.store import CorruptResult, Record, ResultsStore, search_key
 from benchsuite.sweep.planner import Planner, kept_searches
 
 #: Runs a flutter search takes, where the store has none of its own to tell (the paper-N sweeps on
@@ -131,15 +136,25 @@ class StoredCosts:
     done: dict = field(default_factory=dict)         # a search's key -> fluid solves of its stored runs
     searches: list = field(default_factory=list)     # (its start's relative distance from its root, runs)
     roots: dict = field(default_factory=dict)        # (scheme, N) -> a stored search's root
+    seed_error: float | None = None                  # the seed rule's median error on the stored roots
 
-    def expected_runs(self, cfg: dict) -> float:
-        """The whole runs the search ``cfg`` is expected to take (module notes)."""
+    def expected_runs(self, cfg: dict, seeded: bool = False) -> float:
+        """The whole runs the search ``cfg`` is expected to take (module notes); ``seeded``: it starts
+        where the plan's seed rule puts it (``seed = "coarser"``), as far from its root as the rule
+        has missed the stored roots (:attr:`seed_error`, where known)."""
+        if not self.searches:
+            return self.runs_per_search
+        if seeded and self.seed_error is not None:
+            return self._alike(self.seed_error)
         ns = [m for (sch, m) in self.roots if sch == cfg["scheme"] and m != cfg["n_per_period"]]
         start = cfg.get("vstar_guess")
-        if not ns or start is None or not self.searches:
+        if not ns or start is None:
             return self.runs_per_search
         near = min(ns, key=lambda m: (abs(math.log(m / cfg["n_per_period"])), m))
-        d = seed_distance(start, self.roots[(cfg["scheme"], near)])
+        return self._alike(seed_distance(start, self.roots[(cfg["scheme"], near)]))
+
+    def _alike(self, d: float) -> float:
+        """The median runs of the stored searches that started about ``d`` from their roots."""
         alike = [runs for dd, runs in self.searches if abs(math.log(dd / d)) <= math.log(SEED_FACTOR)]
         return float(statistics.median(alike)) if alike else self.runs_per_search
 
@@ -245,15 +260,38 @@ def stored_costs(store: ResultsStore, case: str, solver: str, settings: dict,
     return out
 
 
-def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, registry, threads: int = 1) -> float | None:
-    """A unit's expected seconds on ``threads`` (``per_solve``: the solver's own figure, where the store has none)."""
+def seed_error(planner: Planner, an) -> float | None:
+    """How far the seed rule (:meth:`Planner.seed`) has missed on the plan's stored searches: the median
+    relative distance, over each scheme's consecutive N whose searches both found the flutter root
+    (the roots a seed is taken from), of the seed from the coarser root to the finer one (``None``:
+    no such pair)."""
+    ns = planner.plan["n_per_period"]
+
+    def root(scheme: str, n: int) -> float | None:
+        rec = an.flutter.get((scheme, n), (None, None))[1]
+        ok = isinstance(rec, Record) and root_status(rec.result, planner.omega_ref) == "ok"
+        return float(rec.result["flutter_speed_index"]) if ok else None
+
+    errs = []
+    for s in planner.plan["schemes"]:
+        for nc, n in zip(ns, ns[1:]):
+            rc, rf = root(s, nc), root(s, n)
+            if rc is not None and rf is not None:
+                errs.append(seed_distance(planner.seed(s, (nc, rc), n), rf))
+    return float(statistics.median(errs)) if errs else None
+
+
+def _unit_seconds(cfg: dict, costs: StoredCosts, per_solve: float | None, registry, threads: int = 1,
+                  seeded: bool = False) -> float | None:
+    """A unit's expected seconds on ``threads`` (``per_solve``: the solver's own figure, where the store
+    has none; ``seeded``: a search that starts at the seed rule's start)."""
     sec = costs.seconds_a_solve(cfg["n_per_period"], threads) or per_solve
     if sec is None:
         return None
     whole = _whole_run_solves(cfg, registry)
     if cfg["kind"] != "flutter":
         return whole * sec
-    left = max(costs.expected_runs(cfg) - costs.done.get(search_key(cfg), 0.0) / whole, 1.0)
+    left = max(costs.expected_runs(cfg, seeded) - costs.done.get(search_key(cfg), 0.0) / whole, 1.0)
     return left * whole * sec
 
 
@@ -308,7 +346,13 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         hint = getattr(flow, "step_seconds", lambda: None)()
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
-    each = [_unit_seconds(c, costs, hint, registry, threads) for c in out.needed + out.later]
+    if plan.get("seed") == "coarser":
+        costs.seed_error = seed_error(planner, an)
+    # a seeded search: one held for later, or one whose start is not the plan's (kept ones start there)
+    seeded = [plan.get("seed") == "coarser" and c["kind"] == "flutter" and
+              (i >= len(out.needed) or c.get("vstar_guess") != planner.vstar0)
+              for i, c in enumerate(out.needed + out.later)]
+    each = [_unit_seconds(c, costs, hint, registry, threads, sd) for c, sd in zip(out.needed + out.later, seeded)]
     out.per_unit = {(planner.key_of(c) if i < len(out.needed) else later_key(c)): t
                     for i, (c, t) in enumerate(zip(out.needed + out.later, each))}
     out.threads = threads
@@ -330,4 +374,4 @@ def eta_seconds(elapsed: float, work_done: float, work_total: float) -> float | 
     return elapsed * (work_total - work_done) / work_done
 
 
-__all__ = ["SEED_FACTOR", "SEED_FLOOR", "THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "later_key", "plan_sweep", "run_threads", "seed_distance", "stored_costs"]
+__all__ = ["SEED_FACTOR", "SEED_FLOOR", "THREAD_GAIN", "StoredCosts", "SweepPlan", "eta_seconds", "later_key", "plan_sweep", "run_threads", "seed_distance", "seed_error", "stored_costs"]
