@@ -10,7 +10,8 @@ and flutter is the speed index ``vstar`` at which the growth rate ``sigma`` of t
 mode crosses zero.  :func:`~benchsuite.pencil.matrix_pencil` finds the poles ``s_m`` and residues ``R_m`` of uniformly
 sampled, possibly multi-channel data (Hua & Sarkar 1990; Sarkar & Pereira 1995);
 :func:`growth_rate` applies it to the last few periods of a response and picks the growing mode the
-flutter search needs; :func:`log_decrement` is the classical peak-envelope fit, kept as a cross-check.
+flutter search needs; :func:`log_decrement` is the classical peak-envelope fit, kept as a cross-check; :func:`tail_mode` the
+mode that grows at the end of a run too short for either (one that diverged within a few steps).
 
 The matrix pencil's references are in :mod:`benchsuite.pencil` (Hua & Sarkar 1990; Sarkar & Pereira 1995).
 """
@@ -31,6 +32,7 @@ __all__ = [
     "Mode",
     "growth_rate",
     "log_decrement",
+    "tail_mode",
     "matrix_pencil",
 ]
 
@@ -232,3 +234,50 @@ def log_decrement(t: ArrayLike, y: ArrayLike) -> Identification:
                 phase=0.0, t_ref=float(t_mid[0]))
     return Identification(growth_rate=float(sigma), frequency=float(omega), modes=[mode],
                           method="log-decrement")
+
+
+# --------------------------------------------------------------------------------------------------
+# the growing mode of a run that diverged within a few steps
+
+
+def _two_pole(y: np.ndarray) -> complex:
+    """The larger pole of the two-pole linear prediction ``y_{k+2} = a y_{k+1} + b y_k`` (least squares)."""
+    A = np.column_stack([y[1:-1], y[:-2]])
+    if not np.any(A):
+        return 0j
+    (a, b), *_ = np.linalg.lstsq(A, y[2:], rcond=None)
+    z = np.roots([1.0, -a, -b])
+    return complex(z[np.argmax(np.abs(z))])
+
+
+def tail_mode(t: ArrayLike, q: ArrayLike, last: int = 8) -> dict | None:
+    """The mode growing at the end of a response, from its last samples alone.
+
+    A two-pole linear prediction of each coordinate's last ``last`` (at least 4) uniformly spaced
+    samples, ``y_{k+2} = a y_{k+1} + b y_k`` (least squares; exact for one damped or growing
+    sinusoid), gives the poles ``z`` of ``z^2 = a z + b`` of the coordinate that grew the most (its
+    largest ``|q_i|`` over the last three samples against its largest over the first half, the
+    start's zero excepted: a run that diverges drags every coordinate at its very end, so a pole
+    alone would not tell which carries the growth), and of its larger pole ``s = log(z) / dt``: ``{"coordinate": i,
+    "growth_per_sample": |z|, "sigma": Re s, "omega": |Im s|, "dt": dt}``.  ``omega = pi / dt`` is a
+    mode that changes sign every sample (the step's Nyquist frequency, where a time integrator's
+    parasitic root lives).  ``None`` where there are fewer than 4 samples, they are not uniform, or
+    nothing grows (``|z| <= 1``).
+    """
+    t = np.asarray(t, float)
+    q = np.asarray(q, float).reshape(len(t), -1)
+    if len(t) < 4:
+        return None
+    dt = float(t[1] - t[0])
+    if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > UNIFORM_RTOL * dt + 8 * np.finfo(float).eps * np.max(np.abs(t)):
+        return None
+    head = np.abs(q[1:max(2, len(t) // 2)]).max(axis=0)
+    end = np.abs(q[-3:]).max(axis=0)
+    grew = np.where(head > 0, end / np.where(head > 0, head, 1.0), np.where(end > 0, np.inf, 0.0))
+    i = int(np.argmax(grew))
+    z = _two_pole(q[-min(max(int(last), 4), len(t)):, i])
+    if not abs(z) > 1.0:
+        return None
+    s = np.log(z) / dt
+    return {"coordinate": i, "growth_per_sample": float(abs(z)), "sigma": float(s.real), "omega": float(abs(s.imag)),
+            "dt": dt}

@@ -25,6 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from benchsuite.analysis import (
+    tail_mode,
     AnalysisError,
     Identification,
     Mode,
@@ -376,3 +377,49 @@ def test_log_decrement_needs_cycles():
     t = np.linspace(0.0, 1.0, 50)
     with pytest.raises(ValueError):
         log_decrement(t, np.cos(t))
+
+
+# -- the growing mode of a run that diverged within a few steps -------------------------------------
+
+@pytest.mark.parametrize("sigma, omega", [(0.8, 1.3), (0.4, 2.0), (1.5, 0.0)])
+def test_tail_mode_recovers_a_growing_sinusoid_from_its_last_samples(sigma, omega):
+    """One growing sinusoid in the third coordinate beside a decaying one and a constant: the pole of
+    ``e^{(sigma + i omega) t}`` by hand, from 7 samples."""
+    dt = 0.7
+    t = 3.0 + dt * np.arange(7)
+    q = np.column_stack([np.exp(-0.5 * t) * np.cos(2 * t), np.full_like(t, 0.01),
+                         1e-3 * np.exp(sigma * (t - 3.0)) * np.cos(omega * (t - 3.0) + 0.3)])
+    m = tail_mode(t, q)
+    assert m["coordinate"] == 2
+    assert m["sigma"] == pytest.approx(sigma, abs=1e-9)
+    assert m["omega"] == pytest.approx(omega, abs=1e-9)
+    assert m["growth_per_sample"] == pytest.approx(math.exp(sigma * dt), rel=1e-9)
+
+
+def test_tail_mode_names_the_step_s_nyquist_frequency_for_a_mode_that_turns_every_step():
+    """A parasitic root of a multistep integrator at z = -1.8: the sign flips every step, so it turns at
+    pi / dt and grows by 1.8 a step (sigma = ln 1.8 / dt)."""
+    dt = 0.25
+    t = dt * np.arange(6)
+    q = np.column_stack([np.linspace(0.0, 0.01, 6), np.r_[0.0, 1e-3 * (-1.8) ** np.arange(5)]])
+    m = tail_mode(t, q)
+    assert m["coordinate"] == 1
+    assert m["omega"] == pytest.approx(math.pi / dt, rel=1e-9)
+    assert m["sigma"] == pytest.approx(math.log(1.8) / dt, rel=1e-9)
+
+
+def test_tail_mode_takes_the_coordinate_that_grew_not_one_dragged_at_the_end():
+    """The AGARD wing's IALM2 at N = 21 (its stored run, rounded): the fourth coordinate grows from
+    1e-4 to 0.89 turning every step or so, while the first, the flutter mode at 0.01-0.02, is dragged
+    to -0.013 at the last step; the fourth carries the growth."""
+    q1 = [0.0, .00687, .01237, .01623, .0184, .01906, .01812, .0171, .01395, .00977, .01352, -.01264]
+    q4 = [0.0, -.00011, -.00074, .00039, .00024, -.00379, .01307, -.02352, .0128, .08764, -.38433, .88639]
+    m = tail_mode(np.arange(12.0), np.column_stack([q1, q4]))
+    assert m["coordinate"] == 1 and m["growth_per_sample"] > 2
+
+
+def test_tail_mode_needs_four_uniform_samples_of_something_that_grows():
+    t = np.arange(6.0)
+    assert tail_mode(t[:3], np.ones((3, 2))) is None
+    assert tail_mode(t, np.exp(-t)[:, None]) is None                 # decays
+    assert tail_mode(np.r_[0.0, 1.0, 2.0, 3.5, 4.0, 5.0], np.exp(t)[:, None]) is None    # not uniform

@@ -122,3 +122,25 @@ def test_the_sweeps_stability_limit_is_the_spectral_one_for_every_scheme(tmp_pat
         limit, below, _ = ss.stability()
         assert limit is not None and one_step_map(case, flow, cls, limit, v).spectral_radius < 1.0
     assert not disagree, "\n".join(disagree)
+
+
+@pytest.mark.parametrize("scheme, n", [("hlm2", 5), ("ealm2", 6), ("ca-rk", 4), ("hlm4", 6), ("ialm2", 5)])
+def test_a_diverging_run_s_tail_mode_is_the_one_step_map_s_largest_eigenvalue(scheme, n, isogai):
+    """The report names the mode that grows in a run that diverged too soon for a fit
+    (:func:`benchsuite.analysis.tail_mode`, two poles from the last steps of the coordinate that grew
+    most): far below the scheme's limit, that is the one-step map's eigenvalue of largest modulus,
+    its modulus a step and its angle a step (the map knows nothing of the run); HLM4 at N = 6 turns at
+    pi / dt (the eigenvalue -4.42), IALM2 at N = 5 at 2.60 a step."""
+    from benchsuite.analysis import tail_mode
+
+    case, flow, v = isogai
+    cls = default_registry().scheme(scheme)
+    m = one_step_map(case, flow, cls, n, v)
+    lam = m.eigenvalues[np.argmax(np.abs(m.eigenvalues))]
+    assert abs(lam) > 1.2
+    r = simulate(case, flow, scheme, vstar=v, n_per_period=n, periods=30.0 / n, divergence_factor=1e300)
+    got = tail_mode(r.t, r.q)
+    dt = time_step(case, flow, n)
+    assert got["dt"] == pytest.approx(dt, rel=1e-12)
+    assert got["growth_per_sample"] == pytest.approx(abs(lam), rel=1e-4)
+    assert got["omega"] * dt == pytest.approx(abs(np.angle(lam)), abs=1e-4)

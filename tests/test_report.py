@@ -66,6 +66,44 @@ def test_report_from_stored_results_only(stored, tmp_path, monkeypatch, capsys):
     assert "flutter speed index" in capsys.readouterr().out
 
 
+def test_the_report_names_the_mode_that_grows_below_the_stability_limit(stored, tmp_path, monkeypatch):
+    """Every run of the stability scan is a row of stability_runs.csv (``scan`` stability), and where
+    one grows or diverged, the mode that grows: against the one-step map of HLM2 on the linear model
+    (its eigenvalue of largest modulus, found without the runs), the run at N = 4 that diverged turns
+    at its angle a step, pi / dt, and grows by its modulus a step; the table names the mode just
+    below the limit (HLM2 on typical-section: N = 7, the eigenvalue -1.064, in alpha)."""
+    import numpy as np
+    import pandas as pd
+
+    from benchsuite.linear_stability import one_step_map
+    from benchsuite.simulate import make_solver, time_step
+
+    root, out = stored
+    _no_compute(monkeypatch)
+    assert main(["report", "--case", CASE, "--results", str(root / "results"), "--reports", str(tmp_path)]) == 0
+    d = tmp_path / CASE / "theodorsen"
+    runs = pd.read_csv(d / "stability_runs.csv")
+    for scheme, ss in out.analysis.stability.items():
+        mine = runs[(runs["scan"] == "stability") & (runs["scheme"] == scheme)]
+        assert sorted(mine["n_per_period"]) == sorted(n for n, *_ in ss.bounded_trail)
+    case = resolve_case(CASE)
+    flow = make_solver(case, "theodorsen")
+    v = out.analysis.conditions[0][1]
+    from benchsuite.plugins import default_registry
+
+    for n in (4, 7):
+        lam = one_step_map(case, flow, default_registry().scheme("hlm2"), n, v).eigenvalues
+        lam = lam[np.argmax(np.abs(lam))]
+        row = runs[(runs["scan"] == "stability") & (runs["scheme"] == "hlm2") & (runs["n_per_period"] == n)].iloc[0]
+        assert row["growing_frequency"] == pytest.approx(abs(np.angle(lam)) / time_step(case, flow, n), rel=1e-4)
+        assert row["growth_per_step"] == pytest.approx(abs(lam), rel=2e-3)
+        assert bool(row["nyquist"]) and row["growing_coordinate"] == "alpha"
+    assert runs[(runs["scheme"] == "hlm2") & (runs["n_per_period"] == 4)].iloc[0]["status"] == "diverged"
+    md = (d / "report.md").read_text()
+    assert "| hlm2 | 8 (N = 7: ω = π/Δt, in alpha, nearest mode 2) |" in md
+    assert one_step_map(case, flow, default_registry().scheme("hlm2"), 8, v).spectral_radius < 1.0   # the 8
+
+
 def test_the_no_compute_guard_is_where_the_sweep_looks(tmp_path, monkeypatch):
     """The guard above patches the name the sweep calls: a sweep under it computes nothing.  Stability
     units only (theodorsen's exact reference needs no flutter search), so that the patched

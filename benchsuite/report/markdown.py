@@ -39,8 +39,12 @@ def stability_text(plan: dict) -> str:
     return (f"The **stability limit** is the paper's: the smallest N from which the response at V\\* = "
             f"{st['fraction']:g} V_f stays bounded over its {st['periods']:g} flutter periods (no divergence, and "
             f"its fastest-growing identified mode does not grow, σ ≤ 0); where the run just below it grows, the "
-            f"growing mode's frequency ω tells a parasitic mode (far from ω_f) from the flutter mode. The "
-            f"**accuracy limit** asks more (below).")
+            f"growing mode's frequency ω tells a parasitic mode (far from ω_f) from the flutter mode: the run's "
+            f"identified one, or where it diverged too soon for that, a two-pole fit of the last steps of the "
+            f"coordinate that grew the most (ω = π/Δt: it changes sign every step), with the structural mode "
+            f"nearest in frequency (stability_runs.csv has each run's, and the steps a period of the highest "
+            f"structural mode: below 2, its frequency is above the step's Nyquist frequency and ω is aliased). "
+            f"While a scan is pending, the largest N found unstable so far. The **accuracy limit** asks more (below).")
 
 
 def criterion_text(plan: dict, an: Analysis) -> str:

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from benchsuite.analysis import tail_mode
 from benchsuite.report.data import SweepData, ok_record, stability_limits
 from benchsuite.store import Record
 from benchsuite.flutter import growing_run, is_parasitic
@@ -47,6 +48,45 @@ def growing_mode(res: dict, n: int, omega_ref: float, natural: tuple) -> dict:
         out.update(frequency=float(w), frequency_ratio=float(w) / omega_ref, parasitic=bool(is_parasitic(w, omega_ref)))
         if natural:
             out["nearest_mode"] = 1 + int(np.argmin([abs(np.log(w / m)) for m in natural]))
+    return out
+
+
+def run_mode(rec: Any, natural: tuple) -> dict:
+    """Of one stability run that grows or diverged, the mode that grows: its frequency (the run's
+    identified one; for a run that diverged too soon to identify one, :func:`~benchsuite.analysis.tail_mode`
+    of its stored history), the coordinate that carries it (where the history says), the in-vacuo
+    structural mode nearest in frequency (1-based) and whether it turns at the step's Nyquist
+    frequency ``pi / dt`` (within 5 %: it changes sign every step, a time integrator's parasitic root);
+    and the steps a period of the highest structural mode (below 2, that mode's frequency is above the
+    step's Nyquist frequency and a frequency identified from the steps is aliased)."""
+    out = {"frequency": None, "coordinate": None, "nearest_mode": None, "nyquist": None, "growth_per_step": None,
+           "highest_mode_samples": None}
+    r = ok_record(rec)
+    if r is None:
+        return out
+    w, dt = r.result.get("frequency"), r.result.get("dt")
+    if dt and natural:
+        out["highest_mode_samples"] = float(2.0 * np.pi / (max(natural) * dt))
+    try:
+        a = r.arrays()
+    except (OSError, ValueError, KeyError):
+        a = {}
+    tail = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
+    g = r.result.get("growth_rate")
+    if w is not None and np.isfinite(w) and g is not None and np.isfinite(g) and dt:
+        out["growth_per_step"] = float(np.exp(g * dt))           # the run's own fit, over its last periods
+    elif tail is not None:
+        w, dt = tail["omega"], dt or tail["dt"]
+        out["growth_per_step"] = float(tail["growth_per_sample"] ** (dt / tail["dt"]))
+    if tail is not None:
+        names = r.result.get("dof_names") or []
+        out["coordinate"] = names[tail["coordinate"]] if tail["coordinate"] < len(names) else tail["coordinate"] + 1
+    if w is not None and np.isfinite(w) and w > 0:
+        out["frequency"] = float(w)
+        if natural:
+            out["nearest_mode"] = 1 + int(np.argmin([abs(np.log(w / m)) for m in natural]))
+        if dt:
+            out["nyquist"] = bool(abs(w * dt / np.pi - 1.0) <= 0.05)
     return out
 
 
@@ -119,11 +159,14 @@ def stability_rows(data: SweepData) -> list[dict]:
                                "accuracy_limit": acc, "n_min": ss.scan.grid[0], "n_max": ss.scan.grid[-1],
                                "n_below": acc_below, "accuracy_passing_below": acc_passing,
                                "failure_below": "", "runs": sum(len(e) for _, e, _ in ss.trail)}
+        failing = [n for n, label, v, cfg, rec, passed, why in ss.bounded_trail if passed is False]
+        row["stability_failing_so_far"] = max(failing, default=None)     # while the scan is pending
         for n, label, v, cfg, rec, passed, why in ss.bounded_trail:
             if n == stab_below and passed is False:
-                r = ok_record(rec) or (rec if isinstance(rec, Record) else None)
                 row["stability_why_below"] = why
-                row["growing_frequency_below"] = r.result.get("frequency") if r is not None else None
+                mode = run_mode(rec, data.analysis.natural_frequencies)
+                row["growing_frequency_below"] = mode["frequency"]
+                row.update({f"growing_{k}_below": mode[k] for k in ("coordinate", "nearest_mode", "nyquist")})
         for label in conds:
             sc, wc = ss.conv.get(label, (None, None))
             row[f"converged_growth_rate[{label}]"] = sc
@@ -145,17 +188,32 @@ def stability_rows(data: SweepData) -> list[dict]:
 
 
 def stability_run_rows(data: SweepData) -> list[dict]:
+    """Every run of both scans and its verdict: ``scan`` ``stability`` (the run stays bounded, the
+    paper's limit) or ``accuracy`` (within the band, at both conditions); a run both scans asked for
+    is a row of each.  Where a run grows or diverged, the mode that grows (:func:`run_mode`)."""
+    natural = data.analysis.natural_frequencies
     rows = []
+
+    def row(scan: str, scheme: str, n: int, label: str, v: float, rec: Any, p: bool | None, why: str,
+            n_passed: bool | None) -> dict:
+        r = ok_record(rec)
+        grows = r is not None and (r.result.get("status") != "ok" or (r.result.get("growth_rate") or 0.0) > 0.0)
+        mode = run_mode(rec, natural) if grows else {}
+        return {"scan": scan, "scheme": scheme, "n_per_period": n, "condition": label, "vstar": v,
+                "status": (r.result["status"] if r else ("failed" if is_failed(rec) else "missing")),
+                "growth_rate": r.result.get("growth_rate") if r else None,
+                "frequency": r.result.get("frequency") if r else None,
+                "growing_coordinate": mode.get("coordinate"), "growing_frequency": mode.get("frequency"),
+                "growth_per_step": mode.get("growth_per_step"), "nearest_structural_mode": mode.get("nearest_mode"),
+                "nyquist": mode.get("nyquist"), "highest_mode_samples": mode.get("highest_mode_samples"), "passed": p, "why": why, "n_passed": n_passed,
+                "wall_time_s": r.result.get("wall_time_s") if r else None}
+
     for scheme, ss in data.analysis.stability.items():
+        for n, label, v, cfg, rec, passed, why in ss.bounded_trail:
+            rows.append(row("stability", scheme, n, label, v, rec, passed, why, passed))
         for n, entries, passed in ss.trail:
             for label, v, cfg, rec, p, why in entries:
-                r = ok_record(rec)
-                rows.append({"scheme": scheme, "n_per_period": n, "condition": label, "vstar": v,
-                             "status": (r.result["status"] if r else ("failed" if is_failed(rec) else "missing")),
-                             "growth_rate": r.result.get("growth_rate") if r else None,
-                             "frequency": r.result.get("frequency") if r else None,
-                             "passed": p, "why": why, "n_passed": passed,
-                             "wall_time_s": r.result.get("wall_time_s") if r else None})
+                rows.append(row("accuracy", scheme, n, label, v, rec, p, why, passed))
     return rows
 
 

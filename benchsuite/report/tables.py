@@ -107,11 +107,20 @@ def limit_text(row: dict, which: str = "accuracy") -> str:
 
 
 def stability_cell(row: dict) -> str:
-    """The stability limit with, where the run just below it grows, the growing mode's frequency."""
+    """The stability limit with, where the run just below it grows, the growing mode: its frequency
+    (``π/Δt``: it turns every step), the coordinate carrying it and the structural mode nearest in
+    frequency; while the scan is pending, the largest N found unstable so far."""
     text = limit_text(row, "stability")
+    if row.get("stability_status") == "pending" and row.get("stability_failing_so_far") is not None:
+        return f"{text} (unstable up to N = {row['stability_failing_so_far']} so far)"
     w = row.get("growing_frequency_below")
     if row.get("stability_status") == "done" and row.get("stability_n_below") is not None and w is not None and w == w:
-        text += f" (N = {row['stability_n_below']}: ω = {w:.3g})"
+        what = ["ω = π/Δt" if row.get("growing_nyquist_below") else f"ω = {w:.3g}"]
+        if row.get("growing_coordinate_below") is not None:
+            what.append(f"in {row['growing_coordinate_below']}")
+        if row.get("growing_nearest_mode_below") is not None:
+            what.append(f"nearest mode {row['growing_nearest_mode_below']}")
+        text += f" (N = {row['stability_n_below']}: {', '.join(what)})"
     return text
 
 
