@@ -325,6 +325,8 @@ def test_a_stability_scan_runs_before_the_reference_runs(tmp_path, test_registry
     # every bounded-scan run below the finest N starts before the first run at the other condition
     first_other = next(i for i, c in enumerate(order) if c["vstar"] != sub)
     assert max(order.index(c) for c in bounded) < first_other
+    # the chains advance together: each scheme's first N before either's second
+    assert {c["scheme"] for c in order[:2]} == {"hlm2", "ia-rk"}
 
 
 def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path, monkeypatch):

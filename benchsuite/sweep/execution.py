@@ -110,8 +110,10 @@ def _priority(kind: str, scan_step: bool, cost: float) -> tuple:
     """The order units start in (smallest first): stability runs first; of those, a scan's next N before
     the runs that fix the converged reference, since a scan is a chain of runs one after another and
     its steps are the sweep's critical path (and a sweep stopped part way has the paper's stability
-    limits first); then the costliest first, so that workers finish together."""
-    return (0 if kind == "stability" else 1, 0 if scan_step else 1, -cost)
+    limits first).  The scans' steps go cheapest first, so that every scheme's chain advances
+    together (a piece stopped part way has each scheme's bound so far, not one scheme's limit);
+    independent units costliest first, so that workers finish together."""
+    return (0 if kind == "stability" else 1, 0 if scan_step else 1, cost if scan_step else -cost)
 
 
 def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
