@@ -232,3 +232,7 @@ def test_the_plan_counts_a_seeded_search_s_runs_from_how_far_the_seed_rule_has_m
     # the distance to the coarser root would have planned another count
     assert costs.expected_runs(cfg) != costs.expected_runs(cfg, seeded=True)
     assert _unit_seconds(cfg, costs, None, reg) != out.per_unit[pl.key_of(cfg)]
+    # a search held for later (N = 80 waits for N = 40's root) is planned the same way, and said so
+    later = plan_sweep(plan(n_per_period=[10, 20, 40, 80], **isogai), store, reg)
+    assert len(later.later) == 1 and later.seed_error == pytest.approx(miss, rel=1e-12)
+    assert f"start {miss:.1e} from their roots, the seed rule's median miss so far" in later.text()

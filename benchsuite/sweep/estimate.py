@@ -65,6 +65,7 @@ class SweepPlan:
     elsewhere: int = 0                              # needed units another sweep on this store computes now
     per_unit: dict = field(default_factory=dict)    # a needed unit's key -> its estimated seconds (or None)
     threads: int = 1                                # the flow solver's threads a worker, as planned
+    seed_error: float | None = None                 # the seed rule's median miss so far (seed = coarser)
 
     def text(self, workers: int = 1) -> str:
         kinds = {}
@@ -73,11 +74,14 @@ class SweepPlan:
         what = ", ".join(f"{v} {k}" for k, v in sorted(kinds.items())) or "nothing"
         est = ("time unknown (no stored units of this solver, and it gives no step cost)" if self.seconds is None
                else f"about {_duration(self.seconds / max(workers, 1))} on {workers} worker(s) ({self.basis})")
-        more = "; the stability scans add units as their verdicts come in" if self.adaptive else ""
+        more = ("; the stability scans add units as their verdicts come in (each planned as a whole run: one that "
+                "diverges stops early, so for those the time is an upper bound)") if self.adaptive else ""
         other = (f"; {self.elsewhere} of them another sweep on this store is computing now (left to it)"
                  if self.elsewhere else "")
+        how = ("as if from the plan's start" if self.seed_error is None else
+               f"as searches that start {self.seed_error:.1e} from their roots, the seed rule's median miss so far")
         after = (f", then {len(self.later)} flutter searches seeded from their roots (counted in the time "
-                 "as if from the plan's start)" if self.later else "")
+                 f"{how})" if self.later else "")
         return (f"plan: {len(self.needed)} units to compute now ({what}){after}, {self.stored} stored and reused; "
                 f"{est}{more}{other}")
 
@@ -347,7 +351,7 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
     if plan.get("seed") == "coarser":
-        costs.seed_error = seed_error(planner, an)
+        costs.seed_error = out.seed_error = seed_error(planner, an)
     # a seeded search: one held for later, or one whose start is not the plan's (kept ones start there)
     seeded = [plan.get("seed") == "coarser" and c["kind"] == "flutter" and
               (i >= len(out.needed) or c.get("vstar_guess") != planner.vstar0)
