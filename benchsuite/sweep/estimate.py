@@ -350,15 +350,15 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
         hint = getattr(flow, "step_seconds", lambda: None)()
         if hint is not None:
             out.basis = f"from {solver}'s own step cost, measured on its development machine: an estimate"
-    if plan.get("seed") == "coarser":
+    seeding = plan.get("seed") == "coarser"
+    if seeding:
         costs.seed_error = out.seed_error = seed_error(planner, an)
-    # a seeded search: one held for later, or one whose start is not the plan's (kept ones start there)
-    seeded = [plan.get("seed") == "coarser" and c["kind"] == "flutter" and
-              (i >= len(out.needed) or c.get("vstar_guess") != planner.vstar0)
-              for i, c in enumerate(out.needed + out.later)]
-    each = [_unit_seconds(c, costs, hint, registry, threads, sd) for c, sd in zip(out.needed + out.later, seeded)]
-    out.per_unit = {(planner.key_of(c) if i < len(out.needed) else later_key(c)): t
-                    for i, (c, t) in enumerate(zip(out.needed + out.later, each))}
+    # (its name in the plan, config, seeded): a search held for later is seeded, a needed one where it
+    # does not start at the plan's start (a kept one does)
+    units = ([(planner.key_of(c), c, seeding and c["kind"] == "flutter" and c.get("vstar_guess") != planner.vstar0)
+              for c in out.needed] + [(later_key(c), c, seeding) for c in out.later])
+    each = [_unit_seconds(c, costs, hint, registry, threads, seeded) for _, c, seeded in units]
+    out.per_unit = {name: t for (name, _, _), t in zip(units, each)}
     out.threads = threads
     if all(t is not None and math.isfinite(t) for t in each):
         out.seconds = float(sum(each))
