@@ -259,21 +259,30 @@ def tail_mode(t: ArrayLike, q: ArrayLike, last: int = 8) -> dict | None:
     largest ``|q_i|`` over the last three samples against its largest over the first half, the
     start's zero excepted: a run that diverges drags every coordinate at its very end, so a pole
     alone would not tell which carries the growth), and of its larger pole ``s = log(z) / dt``: ``{"coordinate": i,
-    "growth_per_sample": |z|, "sigma": Re s, "omega": |Im s|, "dt": dt}``.  ``omega = pi / dt`` is a
-    mode that changes sign every sample (the step's Nyquist frequency, where a time integrator's
-    parasitic root lives).  ``None`` where there are fewer than 4 samples, they are not uniform, or
-    nothing grows (``|z| <= 1``).
+    "growth_per_sample": |z|, "sigma": Re s, "omega": |Im s|, "dt": dt}`` (``dt`` the samples'
+    spacing).  ``omega = pi / dt`` is a mode that changes sign every sample: where every step is
+    sampled, the step's Nyquist frequency, where a time integrator's parasitic root lives (a history
+    decimated to every ``k``-th step aliases it).  Non-finite samples are dropped, and a last sample
+    off a decimated history's stride.  ``None`` where fewer than 4 samples are left, they are not
+    uniform, or nothing grows (``|z| <= 1``).
     """
-    t = np.asarray(t, float)
-    q = np.asarray(q, float).reshape(len(t), -1)
+    t = np.asarray(t, float).ravel()
+    q = np.asarray(q, float)
+    if len(t) < 4 or q.size % len(t) or q.shape[0] != len(t):
+        return None
+    q = q.reshape(len(t), -1)
+    keep = np.isfinite(t) & np.all(np.isfinite(q), axis=1)
+    t, q = t[keep], q[keep]
+    if len(t) >= 5 and abs((t[-1] - t[-2]) - (t[1] - t[0])) > 1e-6 * (t[1] - t[0]):
+        t, q = t[:-1], q[:-1]                   # a last sample off a decimated history's stride
     if len(t) < 4:
         return None
     dt = float(t[1] - t[0])
     if dt <= 0 or np.max(np.abs(np.diff(t) - dt)) > UNIFORM_RTOL * dt + 8 * np.finfo(float).eps * np.max(np.abs(t)):
         return None
     head = np.abs(q[1:max(2, len(t) // 2)]).max(axis=0)
-    end = np.abs(q[-3:]).max(axis=0)
-    grew = np.where(head > 0, end / np.where(head > 0, head, 1.0), np.where(end > 0, np.inf, 0.0))
+    head = np.maximum(head, 1e-9 * max(float(head.max()), float(np.abs(q).max()), np.finfo(float).tiny))
+    grew = np.abs(q[-3:]).max(axis=0) / head    # a coordinate still at rest early counts from a floor
     i = int(np.argmax(grew))
     z = _two_pole(q[-min(max(int(last), 4), len(t)):, i])
     if not abs(z) > 1.0:

@@ -423,3 +423,18 @@ def test_tail_mode_needs_four_uniform_samples_of_something_that_grows():
     assert tail_mode(t[:3], np.ones((3, 2))) is None
     assert tail_mode(t, np.exp(-t)[:, None]) is None                 # decays
     assert tail_mode(np.r_[0.0, 1.0, 2.0, 3.5, 4.0, 5.0], np.exp(t)[:, None]) is None    # not uniform
+
+
+def test_tail_mode_survives_what_an_old_or_foreign_store_may_hold():
+    """Non-finite samples are dropped, a last sample off a decimated history's stride is dropped, a
+    coordinate still at rest over the first half is not taken for the growing one (by hand: the first
+    grows by 2 a step, the second creeps from 0 to 3e-12), mismatched shapes give ``None``."""
+    t = np.arange(6.0)
+    grow = (-2.0) ** t
+    m = tail_mode(np.r_[t, 6.0], np.column_stack([np.r_[grow, np.nan], np.zeros(7)]))
+    assert m["coordinate"] == 0 and m["growth_per_sample"] == pytest.approx(2.0, rel=1e-9)
+    m = tail_mode(np.r_[t, 5.5], np.column_stack([np.r_[grow, -40.0], np.zeros(7)]))   # stride 1, then 0.5
+    assert m["dt"] == 1.0 and m["growth_per_sample"] == pytest.approx(2.0, rel=1e-9)
+    m = tail_mode(t[:5], np.column_stack([grow[:5], [0, 0, 1e-12, 2e-12, 3e-12]]))
+    assert m["coordinate"] == 0 and m["omega"] == pytest.approx(math.pi, rel=1e-9)
+    assert tail_mode(t, np.ones((5, 2))) is None and tail_mode([], []) is None

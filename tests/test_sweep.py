@@ -312,7 +312,8 @@ def test_a_stability_scan_runs_before_the_reference_runs(tmp_path, test_registry
     from benchsuite_plugins.flow.theodorsen import Theodorsen
 
     monkeypatch.setattr(Theodorsen, "monolithic_matrix", lambda self, *a: None)
-    plan = plan_with(test_registry, schemes=["hlm2", "ia-rk"], n_per_period=[20, 60], tables="stability")
+    plan = plan_with(test_registry, schemes=["hlm2", "ia-rk", "test-drifter"], n_per_period=[20, 40],
+                     tables="stability")
     store = ResultsStore(tmp_path)
     out = run_sweep(plan, store, SerialExecutor(), registry=test_registry)
     an = out.analysis
@@ -320,13 +321,20 @@ def test_a_stability_scan_runs_before_the_reference_runs(tmp_path, test_registry
     sub = an.conditions[0][1]
     order = [out.known[k].config for k in out.computed_keys]
     assert all(c["kind"] == "stability" for c in order)
-    bounded = [t[3] for ss in an.stability.values() for t in ss.bounded_trail if t[0] < 60]
+    bounded = [t[3] for ss in an.stability.values() for t in ss.bounded_trail]
     assert len(bounded) >= 6 and all(c["vstar"] == sub for c in bounded)
-    # every bounded-scan run below the finest N starts before the first run at the other condition
+    # the drifter, unstable everywhere, scans up to the finest N, whose sub-critical run is a reference
+    # run too: queued first as one, it moves up once the scan asks for it, ahead of the reference runs
+    # no scan asks for (hlm2's, whose scan ended lower)
+    assert 40 in {t[0] for t in an.stability["test-drifter"].bounded_trail}
+    assert 40 not in {t[0] for t in an.stability["hlm2"].bounded_trail}
+    at = {(c["scheme"], c["n_per_period"], c["vstar"]): i for i, c in enumerate(order)}
+    assert at[("test-drifter", 40, sub)] < at[("hlm2", 40, sub)]
+    # every bounded-scan run starts before the first run at the other condition
     first_other = next(i for i, c in enumerate(order) if c["vstar"] != sub)
     assert max(order.index(c) for c in bounded) < first_other
-    # the chains advance together: each scheme's first N before either's second
-    assert {c["scheme"] for c in order[:2]} == {"hlm2", "ia-rk"}
+    # the chains advance together: each scheme's first N before any's second
+    assert {c["scheme"] for c in order[:3]} == {"hlm2", "ia-rk", "test-drifter"}
 
 
 def test_hlm2_bisected_limit_passes_and_the_n_below_it_fails(tmp_path, monkeypatch):

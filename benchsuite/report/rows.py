@@ -71,16 +71,26 @@ def run_mode(rec: Any, natural: tuple) -> dict:
         a = r.arrays()
     except (OSError, ValueError, KeyError):
         a = {}
-    tail = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
+    try:
+        tail = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
+    except (ValueError, np.linalg.LinAlgError):
+        tail = None
     g = r.result.get("growth_rate")
-    if w is not None and np.isfinite(w) and g is not None and np.isfinite(g) and dt:
-        out["growth_per_step"] = float(np.exp(g * dt))           # the run's own fit, over its last periods
+    identified = w is not None and np.isfinite(w) and w > 0
+    if identified:                                   # the run's own fit, over its last periods
+        if g is not None and np.isfinite(g) and dt:
+            out["growth_per_step"] = float(np.exp(g * dt))
     elif tail is not None:
-        w, dt = tail["omega"], dt or tail["dt"]
-        out["growth_per_step"] = float(tail["growth_per_sample"] ** (dt / tail["dt"]))
-    if tail is not None:
+        w = tail["omega"]
+        out["growth_per_step"] = float(tail["growth_per_sample"] ** ((dt or tail["dt"]) / tail["dt"]))
+        if dt and abs(tail["dt"] / dt - 1.0) > 1e-6:
+            dt = None                                # sampled every k-th step: the step's Nyquist is not seen
+    # the coordinate carrying it, where the tail's mode is the one named (a tail fit of a run that
+    # barely grows may be another mode's)
+    if tail is not None and (not identified or abs(tail["omega"] - w) <= 0.1 * w):
         names = r.result.get("dof_names") or []
-        out["coordinate"] = names[tail["coordinate"]] if tail["coordinate"] < len(names) else tail["coordinate"] + 1
+        i = tail["coordinate"]
+        out["coordinate"] = names[i] if i < len(names) else f"q{i + 1}"
     if w is not None and np.isfinite(w) and w > 0:
         out["frequency"] = float(w)
         if natural:

@@ -66,6 +66,7 @@ class SweepPlan:
     per_unit: dict = field(default_factory=dict)    # a needed unit's key -> its estimated seconds (or None)
     threads: int = 1                                # the flow solver's threads a worker, as planned
     seed_error: float | None = None                 # the seed rule's median miss so far (seed = coarser)
+    seed_alike: bool = False                        # whether stored searches started about as near their roots
 
     def text(self, workers: int = 1) -> str:
         kinds = {}
@@ -79,7 +80,8 @@ class SweepPlan:
         other = (f"; {self.elsewhere} of them another sweep on this store is computing now (left to it)"
                  if self.elsewhere else "")
         how = ("as if from the plan's start" if self.seed_error is None else
-               f"as searches that start {self.seed_error:.1e} from their roots, the seed rule's median miss so far")
+               f"as searches that start {self.seed_error:.1e} from their roots, the seed rule's median miss so far"
+               + ("" if self.seed_alike else ", at the median runs of all stored searches: none started as near"))
         after = (f", then {len(self.later)} flutter searches seeded from their roots (counted in the time "
                  f"{how})" if self.later else "")
         return (f"plan: {len(self.needed)} units to compute now ({what}){after}, {self.stored} stored and reused; "
@@ -157,9 +159,13 @@ class StoredCosts:
         near = min(ns, key=lambda m: (abs(math.log(m / cfg["n_per_period"])), m))
         return self._alike(seed_distance(start, self.roots[(cfg["scheme"], near)]))
 
+    def alike(self, d: float) -> list[int]:
+        """The runs of the stored searches that started about ``d`` from their roots."""
+        return [runs for dd, runs in self.searches if abs(math.log(dd / d)) <= math.log(SEED_FACTOR)]
+
     def _alike(self, d: float) -> float:
-        """The median runs of the stored searches that started about ``d`` from their roots."""
-        alike = [runs for dd, runs in self.searches if abs(math.log(dd / d)) <= math.log(SEED_FACTOR)]
+        """Their median, else that of all the stored searches."""
+        alike = self.alike(d)
         return float(statistics.median(alike)) if alike else self.runs_per_search
 
     def basis_threads(self, threads: int) -> int | None:
@@ -353,6 +359,7 @@ def plan_sweep(plan: dict, store: ResultsStore, registry=None, force: bool = Fal
     seeding = plan.get("seed") == "coarser"
     if seeding:
         costs.seed_error = out.seed_error = seed_error(planner, an)
+        out.seed_alike = out.seed_error is not None and bool(costs.alike(out.seed_error))
     # (its name in the plan, config, seeded): a search held for later is seeded, a needed one where it
     # does not start at the plan's start (a kept one does)
     units = ([(planner.key_of(c), c, seeding and c["kind"] == "flutter" and c.get("vstar_guess") != planner.vstar0)

@@ -106,14 +106,17 @@ def _unit_cost(config: dict, registry) -> float:
     return steps * (1.0 + 0.3 * (fs - 1)) * (4.0 if config["kind"] == "flutter" else 1.0)
 
 
-def _priority(kind: str, scan_step: bool, cost: float) -> tuple:
-    """The order units start in (smallest first): stability runs first; of those, a scan's next N before
-    the runs that fix the converged reference, since a scan is a chain of runs one after another and
-    its steps are the sweep's critical path (and a sweep stopped part way has the paper's stability
-    limits first).  The scans' steps go cheapest first, so that every scheme's chain advances
-    together (a piece stopped part way has each scheme's bound so far, not one scheme's limit);
-    independent units costliest first, so that workers finish together."""
-    return (0 if kind == "stability" else 1, 0 if scan_step else 1, cost if scan_step else -cost)
+def _priority(kind: str, depth: int | None, cost: float) -> tuple:
+    """The order units start in (smallest first): stability runs first; of those, a scan's next N
+    (``depth``: the verdicts its scan has so far; ``None``: not a scan's step) before the runs that fix
+    the converged reference, since a scan is a chain of runs one after another and its steps are the
+    sweep's critical path (and a sweep stopped part way has the paper's stability limits first).  The
+    scans' steps go breadth first, the fewest verdicts first and then the cheapest, so that every
+    scheme's chain advances together (a piece stopped part way has each scheme's bound so far, not
+    one scheme's limit); independent units costliest first, so that workers finish together."""
+    if depth is None:
+        return (0 if kind == "stability" else 1, 1, 0, -cost)
+    return (0 if kind == "stability" else 1, 0, depth, cost)
 
 
 def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = None, *, force: bool = False,
@@ -155,6 +158,7 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
                             {"plan": plan, "status": "running", "provenance": provenance()})
 
     queue: list = []                 # (priority, seq, key)
+    best: dict[str, tuple] = {}      # a queued key's current priority (entries with another are stale)
     configs: dict[str, dict] = {}
     queued: set[str] = set()
     in_flight: dict[cf.Future, str] = {}
@@ -205,15 +209,20 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
             return None
         return stored(key, cfg)
 
-    def enqueue(cfg: dict, scanning: set) -> None:
+    def enqueue(cfg: dict, scanning: dict) -> None:
         key = planner.key_of(cfg)
-        if key in queued or key in known or key in elsewhere:
+        if key in known or key in elsewhere:
+            return
+        prio = _priority(cfg["kind"], scanning.get(key), _unit_cost(cfg, registry))
+        if key in queued:
+            if key in best and prio < best[key]:     # queued as a reference run, now a scan's step too
+                best[key] = prio
+                heapq.heappush(queue, (prio, next(seq), key))
             return
         queued.add(key)
         configs[key] = cfg
-        cost = _unit_cost(cfg, registry)
-        work["total"] += cost
-        prio = _priority(cfg["kind"], key in scanning, cost)
+        work["total"] += _unit_cost(cfg, registry)
+        best[key] = prio
         heapq.heappush(queue, (prio, next(seq), key))
 
     said: set[str] = set()
@@ -332,7 +341,10 @@ def run_sweep(plan: dict, store: ResultsStore, executor: cf.Executor | None = No
                     break
                 if not queue:
                     break
-                _, _, key = heapq.heappop(queue)
+                prio, _, key = heapq.heappop(queue)
+                if best.get(key) != prio:            # an entry its key's better priority replaced
+                    continue
+                del best[key]
                 if take(key):
                     submit(key)
             if not in_flight:

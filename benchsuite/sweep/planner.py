@@ -54,7 +54,7 @@ class Analysis:
     stability: dict = field(default_factory=dict)     # scheme -> SchemeStability
     needed: list = field(default_factory=list)        # configs needed now and not known
     later: list = field(default_factory=list)         # flutter searches waiting for a coarser N's root (their seed)
-    scanning: set = field(default_factory=set)        # keys of needed units that are a stability scan's next N
+    scanning: dict = field(default_factory=dict)      # needed units that are a scan's next N: key -> its verdicts so far
     complete: bool = False
     omega_ref: float = math.nan                       # the reference flutter frequency fixing dt = T_f / N
     vstar0: float = math.nan                          # where every flutter search starts
@@ -264,7 +264,7 @@ class Planner:
                         cfg = self.config("stability", scheme, n, v)
                         rec = need(cfg)
                         if rec is None:
-                            an.scanning.add(self.key_of(cfg))
+                            self._scan_step(an, cfg, len(ss.trail))
                             waiting = True
                             entries.append((label, v, cfg, None, None, "pending"))
                         elif is_failed(rec):
@@ -289,6 +289,12 @@ class Planner:
                                           for ss in an.stability.values())
         return an
 
+    def _scan_step(self, an: Analysis, cfg: dict, depth: int) -> None:
+        """Mark ``cfg`` as a scan's next N, ``depth`` verdicts into its scan (the shallowest of the
+        scans that ask for it)."""
+        key = self.key_of(cfg)
+        an.scanning[key] = min(depth, an.scanning.get(key, depth))
+
     def _scan_bounded(self, an: Analysis, ss: SchemeStability, scheme: str, condition: tuple[str, float],
                       need) -> None:
         """The stability limit's scan: the sub-critical run of each N it asks for, judged bounded or not
@@ -303,7 +309,7 @@ class Planner:
             cfg = self.config("stability", scheme, n, v)
             rec = need(cfg)
             if rec is None:
-                an.scanning.add(self.key_of(cfg))
+                self._scan_step(an, cfg, len(ss.bounded_trail))
                 return                                   # pending
             if is_failed(rec):
                 ss.bounded_trail.append((n, label, v, cfg, rec, False, "failed"))
