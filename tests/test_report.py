@@ -100,7 +100,13 @@ def test_the_report_names_the_mode_that_grows_below_the_stability_limit(stored, 
         assert bool(row["nyquist"]) and row["growing_coordinate"] == "alpha"
     assert runs[(runs["scheme"] == "hlm2") & (runs["n_per_period"] == 4)].iloc[0]["status"] == "diverged"
     md = (d / "report.md").read_text()
-    assert "| hlm2 | 8 (N = 7: ω = π/Δt, in alpha, nearest mode 2) |" in md
+    # the highest structural mode's steps a period at the limit, N omega_f / omega_max, by hand from the
+    # structure's in-vacuo frequencies
+    from benchsuite.structure import structure_from_case
+
+    w_max = max(structure_from_case(case).natural_frequencies())
+    cell = f"{8 * flow.reference_flutter(case, case.mach)[1] / w_max:.3g}"
+    assert f"| hlm2 | 8 (N = 7: ω = π/Δt, in alpha, nearest mode 2) | {cell} |" in md
     assert one_step_map(case, flow, default_registry().scheme("hlm2"), 8, v).spectral_radius < 1.0   # the 8
 
 
@@ -124,8 +130,8 @@ def test_published_limits_are_printed_beside_the_measured_ones(stored, tmp_path)
     data = report.collect(dataclasses.replace(out.analysis, plan=plan))
     report.write_reports(data, tmp_path)
     md = (tmp_path / CASE / "theodorsen" / "report.md").read_text()
-    assert ("| scheme | stability limit (growing mode just below) | accuracy limit | just below | "
-            "why it fails accuracy just below | published |") in md
+    assert ("| scheme | stability limit (growing mode just below) | highest mode's steps a period there | "
+            "accuracy limit | just below | why it fails accuracy just below | published |") in md
     section = md.split("## Stability and accuracy limits")[1].split("\n## ")[0]
     rows = {line.split("|")[1].strip(): line.split("|")[-2].strip() for line in section.splitlines()
             if line.startswith("| hlm2 ") or line.startswith("| ealm4 ")}

@@ -321,14 +321,16 @@ def write_reports(data: SweepData, reports_root: str | Path, command: str | None
     if "stability" in plan["tables"]:
         pub, pub_cols, pub_note = published_limits(plan)
         md += ["## Stability and accuracy limits", "", stability_text(plan), "", criterion_text(plan, an), "", *pub_note,
-               markdown_table(["scheme", "stability limit (growing mode just below)", "accuracy limit", "just below",
-                               "why it fails accuracy just below", *pub_cols],
-                              [[r["scheme"], stability_cell(r), limit_text(r), fmt(r["n_below"], "d"),
+               markdown_table(["scheme", "stability limit (growing mode just below)", "highest mode's steps a period there",
+                               "accuracy limit", "just below", "why it fails accuracy just below", *pub_cols],
+                              [[r["scheme"], stability_cell(r), fmt(r["highest_mode_samples_at_limit"], ".3g"),
+                                limit_text(r), fmt(r["n_below"], "d"),
                                 r["failure_below"] or "—", *([pub.get(r["scheme"], "—")] if pub_cols else [])]
                                for r in t["stability"]]), "",
                "`*`: a tested N under the limit passes too (passing is not monotone there; the limit is the N from "
                "which every tested N passes). The published limits are the paper's stability limits: compare them "
-               "with the stability limit.", "",
+               "with the stability limit. The highest structural mode's steps a period at the stability limit, "
+               "N ω_f / ω_max: the paper's Fig. 11 finds the instability where these are fewest.", "",
                "Responses at the N just below each accuracy limit, at the condition that fails there (red), beside "
                "the run at the limit (grey), the paper's Fig. 7. Every stability run and its verdicts is in "
                "stability_runs.csv.", "",
