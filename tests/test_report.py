@@ -370,9 +370,17 @@ def test_a_committed_euler_sweep_report_rebuilds_from_its_committed_units(case, 
                 for r in csv.DictReader(path.open())}
     built = speeds(tmp_path / case / solver / "convergence.csv")
     committed = speeds(root / reports / case / solver / "convergence.csv")
-    incomplete = any(s == "missing" for s, _ in committed.values())
+    stab = root / reports / case / solver / "stability.csv"
+    pending = any("pending" in (r["status"], r["stability_status"]) for r in csv.DictReader(stab.open())) \
+        if stab.exists() else False
+    incomplete = pending or any(s == "missing" for s, _ in committed.values())
     assert rc == (1 if incomplete else 0)                    # a sweep with units missing says so
     assert built == committed and sum(s != "missing" for s, _ in built.values()) >= 3
+    if stab.exists():                                        # and the stability scans as far as they got
+        def scans(path):
+            return [(r["scheme"], r["status"], r["stability_status"], r["stability_limit"],
+                     r["stability_failing_so_far"]) for r in csv.DictReader(path.open())]
+        assert scans(tmp_path / case / solver / "stability.csv") == scans(stab)
 
 
 def test_the_committed_stability_scan_rebuilds_from_its_committed_units(tmp_path, monkeypatch):
