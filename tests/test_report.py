@@ -110,6 +110,30 @@ def test_the_report_names_the_mode_that_grows_below_the_stability_limit(stored, 
     assert one_step_map(case, flow, default_registry().scheme("hlm2"), 8, v).spectral_radius < 1.0   # the 8
 
 
+def test_the_header_counts_each_stored_unit_once(stored, tmp_path, monkeypatch):
+    """Every flutter search and stability run of the sweep, the stability scan's too (here with the
+    accuracy scan pending) and a run both scans asked for once: the store's files of those kinds."""
+    import re
+
+    import shutil
+
+    root, out = stored
+    _no_compute(monkeypatch)
+    results = tmp_path / "results"
+    shutil.copytree(root / "results", results)
+    folder = results / CASE / "theodorsen"
+    v_f = out.analysis.conditions[1][1]
+    for path in (folder / "stability").glob("*.json"):       # the accuracy scan left pending: no V_f run
+        if json.loads(path.read_text())["config"]["vstar"] == v_f:
+            path.unlink()
+            path.with_suffix(".npz").unlink(missing_ok=True)
+    rc = main(["report", "--case", CASE, "--results", str(results), "--reports", str(tmp_path / "rep")])
+    assert rc == 1                                          # incomplete
+    md = (tmp_path / "rep" / CASE / "theodorsen" / "report.md").read_text()
+    files = len(list((folder / "flutter").glob("*.json"))) + len(list((folder / "stability").glob("*.json")))
+    assert int(re.search(r"- Results: (\d+) stored units", md).group(1)) == files
+
+
 def test_the_no_compute_guard_is_where_the_sweep_looks(tmp_path, monkeypatch):
     """The guard above patches the name the sweep calls: a sweep under it computes nothing.  Stability
     units only (theodorsen's exact reference needs no flutter search), so that the patched

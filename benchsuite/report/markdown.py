@@ -83,13 +83,10 @@ def _csv(path: Path, rows: list[dict]) -> Path:
 def _header(data: SweepData, command: str) -> list[str]:
     plan = data.plan
     mi = machine_info()
-    metas = []
-    for (cfg, rec) in data.analysis.flutter.values():
-        if isinstance(rec, Record):
-            metas.append(rec.meta)
+    recs = [rec for (cfg, rec) in data.analysis.flutter.values()]
     for ss in data.analysis.stability.values():
-        for _, entries, _ in ss.trail:
-            metas += [e[3].meta for e in entries if isinstance(e[3], Record)]
+        recs += [e[3] for _, entries, _ in ss.trail for e in entries] + [t[4] for t in ss.bounded_trail]
+    metas = list({rec.key: rec.meta for rec in recs if isinstance(rec, Record)}.values())   # each unit once
     commits = sorted({m.get("commit", "unknown") for m in metas})
     versions = sorted({m.get("version", "unknown") for m in metas})
     hosts = sorted({f"{m.get('hostname', '?')} ({m.get('cores', '?')} cores, {m.get('cpu_model', '?')})" for m in metas})
