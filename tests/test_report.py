@@ -527,3 +527,20 @@ def test_the_report_says_at_which_frequency_an_unstable_scheme_grows():
     text = "\n".join(growing_modes_text(rows, types.SimpleNamespace(natural_frequencies=natural, omega_ref=wf)))
     assert "| x | 20 | root at V\\* = 0.5 | 4 | 8 | 3 (2.8); above every mode | 3.57 | parasitic |" in text
     assert "| y |" not in text
+
+
+def test_figures_draw_the_pitch_or_a_modal_structure_s_first_mode_or_the_one_that_grows():
+    """A pitch-plunge section's figures draw the pitch; a modal structure's (the AGARD wing's q1-q4,
+    drawn as "α" before) its first mode, or in a run that grows the coordinate that grew the most."""
+    import numpy as np
+
+    from benchsuite.report.figures import _coordinate
+    from benchsuite.store import Record
+
+    assert _coordinate(["h", "alpha"]) == (1, "α")
+    names = ["q1", "q2", "q3", "q4"]
+    assert _coordinate(names) == (0, "q1")
+    t = np.arange(8.0)
+    q = np.column_stack([np.sin(t), 0.5 * np.sin(t), np.zeros(8), 1e-4 * (-2.0) ** t])
+    rec = Record(key="k", kind="stability", config={}, result={"dof_names": names}, _arrays={"t": t, "q": q})
+    assert _coordinate(names, rec) == (3, "q4")

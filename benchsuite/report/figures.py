@@ -8,16 +8,32 @@ from pathlib import Path
 
 import numpy as np
 
+from benchsuite.analysis import tail_mode
 from benchsuite.report.data import SweepData, ok_record
 from benchsuite.report.rows import REPORT_PERIODS
 from benchsuite.store import atomic_write_bytes
 
 
-def _pitch_index(dof_names: list[str]) -> int:
+def _coordinate(dof_names: list[str], rec=None) -> tuple[int, str]:
+    """The coordinate a response figure draws and its name: the pitch where the structure has one (a
+    pitch-plunge section), else, of a run that grows, the coordinate that grew the most
+    (:func:`benchsuite.analysis.tail_mode`), else the first (a modal structure's first mode)."""
     for i, name in enumerate(dof_names):
         if name.lower() in ("alpha", "pitch", "theta"):
-            return i
-    return len(dof_names) - 1 if dof_names else 0
+            return i, "α"
+    i = 0
+    if rec is not None:
+        a = rec.arrays()
+        try:
+            m = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
+        except (ValueError, np.linalg.LinAlgError):
+            m = None
+        i = m["coordinate"] if m is not None else 0
+    return i, (dof_names[i] if i < len(dof_names) else f"q{i + 1}")
+
+
+def _unit(name: str) -> str:
+    return f"{name} (rad)" if name == "α" else name
 
 
 def _savefig(fig, path: Path) -> Path:
@@ -130,7 +146,7 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
         ax.set_title(s, fontsize=10)
         ax.text(0.5, 0.5, "run missing or failed", ha="center", va="center", transform=ax.transAxes)
         return
-    i = _pitch_index(r.result.get("dof_names", []))
+    i, name = _coordinate(r.result.get("dof_names", []), r)
     good = next((ok_record(e[3]) for e in by_n.get(limit, []) if e[0] == label), None)
     curves = [(good, "0.45", 1.0, f"N = {limit} (passes)", "--")] if good is not None else []
     curves.append((r, "C3", 0.9, f"N = {below} (fails)", "-"))
@@ -160,7 +176,7 @@ def _stability_panel(ax, s: str, ss, period: float, envelope: bool) -> None:
     stab = ss.stability()[0] if hasattr(ss, "stability") else None
     ax.set_title(f"{s}: N = {below} at {label}: {short}"
                  + (f" (stability limit {stab})" if stab is not None else ""), fontsize=9)
-    ax.set_ylabel("|α| envelope (rad)" if envelope else "α (rad)")
+    ax.set_ylabel(f"|{name}| envelope" + (" (rad)" if name == "α" else "") if envelope else _unit(name))
     ax.legend(fontsize=7, loc="best")
 
 
@@ -201,27 +217,29 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
     err, against = _figure_error(t)
 
     if "convergence" in plan["tables"] and an.flutter:
-        # Figs. 3-6: one scheme, several N, pitch against time
+        # Figs. 3-6: one scheme, several N, the pitch (or a modal structure's first mode) against time
         fig, axes = _grid(len(schemes))
+        drawn: set[str] = set()
         for ax, s in zip(axes, schemes):
             finest = ok_record(an.flutter.get((s, ns[-1]), (None, None))[1])
             ymax = None
             if finest is not None:
                 a = finest.arrays()
-                ymax = 3.0 * float(np.max(np.abs(a["q"][:, _pitch_index(finest.result.get("dof_names", []))])))
+                ymax = 3.0 * float(np.max(np.abs(a["q"][:, _coordinate(finest.result.get("dof_names", []))[0]])))
             for n in _pick_ns(ns):
                 rec = ok_record(an.flutter.get((s, n), (None, None))[1])
                 if rec is None:
                     continue
                 a = rec.arrays()
-                i = _pitch_index(rec.result.get("dof_names", []))
+                i, name = _coordinate(rec.result.get("dof_names", []))
+                drawn.add(name)
                 first = rec.result["runs"][0]
                 ax.plot(a["t"] / period, a["q"][:, i], lw=0.9,
                         label=f"N={n}" + (" (diverged)" if first["status"] != "ok" else ""))
             if ymax and math.isfinite(ymax) and ymax > 0:
                 ax.set_ylim(-ymax, ymax)
             ax.set_title(s, fontsize=10)
-            ax.set_ylabel("α (rad)")
+            ax.set_ylabel(_unit(", ".join(sorted(drawn)) or "α"))
             ax.grid(alpha=0.3)
             if ax.lines:
                 ax.legend(fontsize=7, loc="upper left")
@@ -229,7 +247,9 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
                 ax.text(0.5, 0.5, "no flutter point stored", transform=ax.transAxes, ha="center", fontsize=8)
         for ax in axes[-2:]:
             ax.set_xlabel("t / T_f (flutter periods)")
-        fig.suptitle(f"{case} · {solver}: pitch at V* = {an.vstar0:.5g}, several N", fontsize=11)
+        what = ", ".join(sorted(drawn)) or "α"
+        fig.suptitle(f"{case} · {solver}: {'pitch' if what == 'α' else what} at V* = {an.vstar0:.5g}, several N",
+                     fontsize=11)
         files.append(_savefig(fig, out / "responses.png"))
         plt.close(fig)
 
@@ -271,7 +291,10 @@ def draw_figures(data: SweepData, t: dict, out: Path) -> list[Path]:
                 axes[0].axis("off")
             for ax in axes[-2:]:
                 ax.set_xlabel("t / T_f (flutter periods)")
-            what = "pitch envelope (max |α| over half a period)" if envelope else "pitch"
+            names = {_coordinate(ok_record(e[3]).result.get("dof_names", []))[1]
+                     for ss in shown.values() for _, entries, _ in ss.trail for e in entries if ok_record(e[3])}
+            coord = "pitch" if names <= {"α"} else "the coordinate that grows"
+            what = f"{coord} envelope (max |·| over half a period)" if envelope else coord
             fig.suptitle(f"{case} · {solver}: {what} at the N just below each scheme's accuracy limit", fontsize=11)
             if quiet:
                 fig.supxlabel("no failing N to show: " + "; ".join(quiet), fontsize=8, wrap=True)
