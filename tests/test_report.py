@@ -123,12 +123,20 @@ def test_the_header_counts_each_stored_unit_once(stored, tmp_path, monkeypatch):
     shutil.copytree(root / "results", results)
     folder = results / CASE / "theodorsen"
     v_f = out.analysis.conditions[1][1]
+    last = out.analysis.stability["hlm2"].bounded_trail[-1][4]   # and hlm2's stability scan: its last run
     for path in (folder / "stability").glob("*.json"):       # the accuracy scan left pending: no V_f run
-        if json.loads(path.read_text())["config"]["vstar"] == v_f:
+        if json.loads(path.read_text())["config"]["vstar"] == v_f or path.stem == last.key:
             path.unlink()
             path.with_suffix(".npz").unlink(missing_ok=True)
     rc = main(["report", "--case", CASE, "--results", str(results), "--reports", str(tmp_path / "rep")])
     assert rc == 1                                          # incomplete
+    import numpy as np
+    import pandas as pd
+
+    stab = pd.read_csv(tmp_path / "rep" / CASE / "theodorsen" / "stability.csv").set_index("scheme")
+    assert stab.loc["hlm2", "stability_status"] == "pending"            # no claim from it while pending
+    assert stab.loc["hlm2", "stability_limit"] == stab.loc["hlm2", "stability_limit"]   # though one so far
+    assert np.isnan(stab.loc["hlm2", "highest_mode_samples_at_limit"])
     md = (tmp_path / "rep" / CASE / "theodorsen" / "report.md").read_text()
     files = len(list((folder / "flutter").glob("*.json"))) + len(list((folder / "stability").glob("*.json")))
     assert int(re.search(r"- Results: (\d+) stored units", md).group(1)) == files

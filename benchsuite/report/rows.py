@@ -170,8 +170,8 @@ def stability_rows(data: SweepData) -> list[dict]:
                                "n_below": acc_below, "accuracy_passing_below": acc_passing,
                                "failure_below": "", "runs": sum(len(e) for _, e, _ in ss.trail)}
         natural = data.analysis.natural_frequencies
-        row["highest_mode_samples_at_limit"] = (stab * an.omega_ref / max(natural)
-                                                if stab is not None and natural else None)
+        row["highest_mode_samples_at_limit"] = (stab * an.omega_ref / max(natural) if stab is not None and natural
+                                                and ss.bounded_status == "done" else None)
         failing = [n for n, label, v, cfg, rec, passed, why in ss.bounded_trail if passed is False]
         row["stability_failing_so_far"] = max(failing, default=None)     # while the scan is pending
         for n, label, v, cfg, rec, passed, why in ss.bounded_trail:
