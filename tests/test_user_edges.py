@@ -3,6 +3,7 @@ exit code and its one line, no traceback, no process left behind."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -450,3 +451,38 @@ def test_the_plan_says_which_units_another_sweep_is_computing(tmp_path):
     finally:
         held.release()
     assert plan_sweep(plan, store).elsewhere == 0
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
+def test_a_terminated_sweep_stops_as_an_interrupted_one_and_accounts_its_piece(tmp_path):
+    """``kill`` (SIGTERM) of a sweep with the process executor stops it as Ctrl-C does: exit 130, the
+    "interrupted" line, its workers gone, and its piece closed in ``pieces.jsonl`` as interrupted (a
+    sweep run in the background from a script has SIGINT ignored, so ``kill`` is how it is stopped)."""
+    cmd = [sys.executable, "-m", "benchsuite.cli", "sweep", "--case", "typical-section", "--solver", "theodorsen",
+           "--schemes", "hlm4,ia-rk", "--n-per-period", "3600,4000", "--results", str(tmp_path / "r"),
+           "--reports", str(tmp_path / "p"), "--executor", "process", "--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        procs: list[int] = []
+        deadline = time.time() + 60
+        while time.time() < deadline and len(procs) < 3:
+            time.sleep(0.5)
+            procs = _descendants(proc.pid)
+        assert len(procs) >= 3, f"the sweep started no workers: {procs}"
+        time.sleep(1.0)
+        os.kill(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and "interrupted" in err
+        deadline = time.time() + 15
+        while time.time() < deadline and any(_running(p) for p in procs):
+            time.sleep(0.5)
+        assert not [p for p in procs if _running(p)]
+        lines = [json.loads(x) for x in
+                 (tmp_path / "r" / "typical-section" / "theodorsen" / "pieces.jsonl").read_text().splitlines()]
+        assert [x.get("why") for x in lines if x.get("event") == "end"] == ["interrupted"]
+    finally:
+        for p in _descendants(proc.pid):
+            try:
+                os.kill(p, signal.SIGKILL)
+            except OSError:
+                pass

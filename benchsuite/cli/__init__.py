@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
+import threading
 
 from benchsuite import __version__
 from benchsuite.cli import report, run, sweep, validate
@@ -48,6 +50,13 @@ def _show_progress_notes() -> None:
     LOGGER.propagate = False
 
 
+def _terminated(signum, frame):
+    """SIGTERM as an interrupt, so that ``kill`` of a command stops it as Ctrl-C does: the workers end,
+    claims go, a sweep's piece is accounted.  (A command started in the background from a script runs
+    with SIGINT ignored, as POSIX shells start background jobs; ``kill`` is how such a run is stopped.)"""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command ``argv`` names (default: ``sys.argv[1:]``); the exit code (:class:`ExitCode`)."""
     logging.basicConfig(level=logging.WARNING, format="benchsuite: %(message)s", stream=sys.stderr)
@@ -57,6 +66,17 @@ def main(argv: list[str] | None = None) -> int:
     from benchsuite.executors import limit_blas_threads
 
     limit_blas_threads(1)
+    before = None
+    if threading.current_thread() is threading.main_thread():
+        before = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        return _main(argv, err)
+    finally:
+        if before is not None:
+            signal.signal(signal.SIGTERM, before)
+
+
+def _main(argv: list[str] | None, err) -> int:
     try:
         parser = build_parser()
         # a subcommand's unknown options reach the top-level parser, which would name itself alone:
