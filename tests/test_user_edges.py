@@ -11,6 +11,7 @@ import statistics
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 
 import pytest
 
@@ -74,15 +75,14 @@ def _running(pid: int) -> bool:
         return False
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
-def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
-    """``kill -9`` of a sweep with the process executor: its workers (children of the fork server),
-    the fork server and the resource tracker are all gone within a few seconds (they stayed ten
-    minutes and more before the workers watched their sweep)."""
+@contextmanager
+def _sweep_with_workers(tmp_path, **popen):
+    """A sweep with the process executor started as a user starts one, once its workers run:
+    ``(process, its descendants)``; whatever is left of them is killed at the end."""
     cmd = [sys.executable, "-m", "benchsuite.cli", "sweep", "--case", "typical-section", "--solver", "theodorsen",
            "--schemes", "hlm4,ia-rk", "--n-per-period", "3600,4000", "--results", str(tmp_path / "r"),
            "--reports", str(tmp_path / "p"), "--executor", "process", "--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, **popen)
     try:
         procs: list[int] = []
         deadline = time.time() + 60
@@ -91,19 +91,33 @@ def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
             procs = _descendants(proc.pid)
         assert len(procs) >= 3, f"the sweep started no workers: {procs}"
         time.sleep(1.0)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        deadline = time.time() + 15
-        while time.time() < deadline and any(_running(p) for p in procs):
-            time.sleep(0.5)
-        left = [p for p in procs if _running(p)]
-        assert not left, f"processes left behind by the killed sweep: {left}"
+        yield proc, procs
     finally:
         for p in _descendants(proc.pid):
             try:
                 os.kill(p, signal.SIGKILL)
             except OSError:
                 pass
+
+
+def _all_gone(procs: list[int]) -> list[int]:
+    """Of ``procs``, those still running after 15 s."""
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_running(p) for p in procs):
+        time.sleep(0.5)
+    return [p for p in procs if _running(p)]
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to find the workers")
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
+    """``kill -9`` of a sweep with the process executor: its workers (children of the fork server),
+    the fork server and the resource tracker are all gone within a few seconds (they stayed ten
+    minutes and more before the workers watched their sweep)."""
+    with _sweep_with_workers(tmp_path, stderr=subprocess.DEVNULL) as (proc, procs):
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        left = _all_gone(procs)
+        assert not left, f"processes left behind by the killed sweep: {left}"
 
 
 # -- where output goes, and paths that cannot take it -----------------------------------------------
@@ -457,32 +471,13 @@ def test_the_plan_says_which_units_another_sweep_is_computing(tmp_path):
 def test_a_terminated_sweep_stops_as_an_interrupted_one_and_accounts_its_piece(tmp_path):
     """``kill`` (SIGTERM) of a sweep with the process executor stops it as Ctrl-C does: exit 130, the
     "interrupted" line, its workers gone, and its piece closed in ``pieces.jsonl`` as interrupted (a
-    sweep run in the background from a script has SIGINT ignored, so ``kill`` is how it is stopped)."""
-    cmd = [sys.executable, "-m", "benchsuite.cli", "sweep", "--case", "typical-section", "--solver", "theodorsen",
-           "--schemes", "hlm4,ia-rk", "--n-per-period", "3600,4000", "--results", str(tmp_path / "r"),
-           "--reports", str(tmp_path / "p"), "--executor", "process", "--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        procs: list[int] = []
-        deadline = time.time() + 60
-        while time.time() < deadline and len(procs) < 3:
-            time.sleep(0.5)
-            procs = _descendants(proc.pid)
-        assert len(procs) >= 3, f"the sweep started no workers: {procs}"
-        time.sleep(1.0)
+    sweep run in the background from a script has SIGINT ignored, so ``kill`` is how it is stopped;
+    before, the sweep died at once and its workers lingered with its output open)."""
+    with _sweep_with_workers(tmp_path, stderr=subprocess.PIPE, text=True) as (proc, procs):
         os.kill(proc.pid, signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130 and "interrupted" in err
-        deadline = time.time() + 15
-        while time.time() < deadline and any(_running(p) for p in procs):
-            time.sleep(0.5)
-        assert not [p for p in procs if _running(p)]
+        assert not _all_gone(procs)
         lines = [json.loads(x) for x in
                  (tmp_path / "r" / "typical-section" / "theodorsen" / "pieces.jsonl").read_text().splitlines()]
         assert [x.get("why") for x in lines if x.get("event") == "end"] == ["interrupted"]
-    finally:
-        for p in _descendants(proc.pid):
-            try:
-                os.kill(p, signal.SIGKILL)
-            except OSError:
-                pass
