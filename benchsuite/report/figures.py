@@ -8,27 +8,22 @@ from pathlib import Path
 
 import numpy as np
 
-from benchsuite.analysis import tail_mode
 from benchsuite.report.data import SweepData, ok_record
-from benchsuite.report.rows import REPORT_PERIODS
+from benchsuite.report.rows import REPORT_PERIODS, record_tail
 from benchsuite.store import atomic_write_bytes
 
 
 def _coordinate(dof_names: list[str], rec=None) -> tuple[int, str]:
     """The coordinate a response figure draws and its name: the pitch where the structure has one (a
     pitch-plunge section), else, of a run that grows, the coordinate that grew the most
-    (:func:`benchsuite.analysis.tail_mode`), else the first (a modal structure's first mode)."""
+    (:func:`~benchsuite.report.rows.record_tail`), else the first (a modal structure's first mode)."""
     for i, name in enumerate(dof_names):
         if name.lower() in ("alpha", "pitch", "theta"):
             return i, "α"
     i = 0
-    if rec is not None:
-        a = rec.arrays()
-        try:
-            m = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
-        except (ValueError, np.linalg.LinAlgError):
-            m = None
-        i = m["coordinate"] if m is not None else 0
+    m = record_tail(rec) if rec is not None else None
+    if m is not None:
+        i = m["coordinate"]
     return i, (dof_names[i] if i < len(dof_names) else f"q{i + 1}")
 
 

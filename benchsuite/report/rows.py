@@ -51,6 +51,16 @@ def growing_mode(res: dict, n: int, omega_ref: float, natural: tuple) -> dict:
     return out
 
 
+def record_tail(rec: Record) -> dict | None:
+    """:func:`~benchsuite.analysis.tail_mode` of a stored run's history; ``None`` where it has none
+    (or an unreadable one)."""
+    try:
+        a = rec.arrays()
+        return tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
+    except (OSError, KeyError, ValueError, np.linalg.LinAlgError):
+        return None
+
+
 def run_mode(rec: Any, natural: tuple) -> dict:
     """Of one stability run that grows or diverged, the mode that grows: its frequency (the run's
     identified one; for a run that diverged too soon to identify one, :func:`~benchsuite.analysis.tail_mode`
@@ -67,14 +77,7 @@ def run_mode(rec: Any, natural: tuple) -> dict:
     w, dt = r.result.get("frequency"), r.result.get("dt")
     if dt and natural:
         out["highest_mode_samples"] = float(2.0 * np.pi / (max(natural) * dt))
-    try:
-        a = r.arrays()
-    except (OSError, ValueError, KeyError):
-        a = {}
-    try:
-        tail = tail_mode(a["t"], a["q"]) if "t" in a and "q" in a else None
-    except (ValueError, np.linalg.LinAlgError):
-        tail = None
+    tail = record_tail(r)
     g = r.result.get("growth_rate")
     identified = w is not None and np.isfinite(w) and w > 0
     if identified:                                   # the run's own fit, over its last periods
